@@ -54,5 +54,5 @@ def test_imports_point_one_way():
 
 def test_nothing_imports_cli():
     for path in SRC.rglob("*.py"):
-        if path.name != "cli.py":
+        if path.relative_to(SRC).parts[0] not in ("cli", "cli.py"):
             assert "cli" not in _imports(path), path

@@ -1,4 +1,8 @@
-"""Command line: parses arguments and calls the library; nothing else.
+"""Command line: parses arguments and calls the library.
+
+The core subcommands are here; each module of this package that defines
+``register(subparsers)`` adds its own (for example ``cli/logs.py`` for ``l1track log``), so a
+subcommand group lives in one file. Those modules use :class:`UsageError` and the helpers here.
 
 Exit codes: 0 success; 1 a check failed (``check``); 2 bad input (one line on stderr naming
 the file, flag or field; ``--debug`` shows the traceback).
@@ -559,7 +563,22 @@ def build_parser() -> argparse.ArgumentParser:
     _add_tune(sub)
     _add_bench(sub)
     _add_sweep(sub)
+    _add_plugins(sub)
     return parser
+
+
+def _add_plugins(sub: Any) -> None:
+    """Subcommands defined by the other modules of this package (``register(subparsers)``)."""
+    import importlib
+    import pkgutil
+
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda i: i.name):
+        if info.name.startswith("_"):
+            continue
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        register = getattr(module, "register", None)
+        if callable(register):
+            register(sub)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -582,7 +601,3 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("l1track: interrupted", file=sys.stderr)
         return 130
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
