@@ -8,6 +8,7 @@ import numba
 import numpy as np
 import pytest
 
+from l1track.control import step as st
 from l1track.control.config import ControllerConfig, ControllerKind, DragFeedforward
 from l1track.dynamics.disturbances import Disturbances
 from l1track.engine import kernel as kn
@@ -136,8 +137,8 @@ def test_diverging_flights_get_their_status_and_leave_the_others_alone():
     # position gains with the wrong sign and 10x the size: the loop diverges (the tilt and
     # thrust limits keep plainly huge gains bounded, so they would not diverge)
     P = good[0].P.copy()
-    P[kn.K_KP : kn.K_KP + 3] *= -10.0
-    P[kn.K_KD : kn.K_KD + 3] *= -10.0
+    P[kn.P_C0 + st.C_KP : kn.P_C0 + st.C_KP_END] *= -10.0
+    P[kn.P_C0 + st.C_KD : kn.P_C0 + st.C_KD_END] *= -10.0
     unstable = dataclasses.replace(good[0], P=P)
     nan_force = prepare_flight(
         traj, disturbances=Disturbances.constant(force_n=(float("nan"), 0.0, 0.0)), seed=9, **kw

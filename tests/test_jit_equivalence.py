@@ -91,6 +91,7 @@ def test_decoupled_l1_products_give_the_bits_of_the_full_products():
     # skipped terms are exact zeros, so both ways must agree to the bit on finite states
     import dataclasses
 
+    from l1track.control import step as st
     from l1track.control.l1 import L1_WORK_SIZE, axes_decoupled, l1_substeps
     from l1track.engine import kernel as kn
     from l1track.engine.simulate import prepare_flight
@@ -102,13 +103,8 @@ def test_decoupled_l1_products_give_the_bits_of_the_full_products():
         settle_s=0.5,
     )
     P = prep.P
-    mats = {
-        "Phi": P[kn.K_PHI : kn.K_PHI + 81].reshape(9, 9),
-        "G_Be": P[kn.K_GBE : kn.K_GBE + 27].reshape(9, 3),
-        "G_Bref": P[kn.K_GBREF : kn.K_GBREF + 81].reshape(9, 9),
-        "G_L": P[kn.K_GL : kn.K_GL + 81].reshape(9, 9),
-        "BeT_P": P[kn.K_BETP : kn.K_BETP + 27].reshape(3, 9),
-    }
+    cp = P[kn.P_C0 : kn.P_F0]
+    mats = dict(zip(("Phi", "G_Be", "G_Bref", "G_L", "BeT_P"), st.l1_matrices(cp), strict=True))
     assert axes_decoupled(mats["Phi"], mats["G_Be"], mats["BeT_P"])
     rng = np.random.default_rng(5)
     for _ in range(20):
@@ -121,18 +117,18 @@ def test_decoupled_l1_products_give_the_bits_of_the_full_products():
             e, sig = np.empty(9), np.empty(3)
             l1_substeps(
                 xe, r, xhat, theta, u_ad, mats["Phi"], mats["G_Be"], mats["G_Bref"],
-                mats["G_L"], mats["BeT_P"], P[kn.K_GAMMA : kn.K_GAMMA + 5], P[kn.K_AF],
-                P[kn.K_TH_LO : kn.K_TH_LO + 5], P[kn.K_TH_HI : kn.K_TH_HI + 5], P[kn.K_EPS],
-                1e-3, e, sig, 10, np.empty(L1_WORK_SIZE), decoupled,
+                mats["G_L"], mats["BeT_P"], cp[st.C_GAMMA : st.C_GAMMA_END], cp[st.C_AF],
+                cp[st.C_TH_LO : st.C_TH_LO_END], cp[st.C_TH_HI : st.C_TH_HI_END], cp[st.C_EPS],
+                1e-3, e, sig, 10, np.empty(L1_WORK_SIZE), decoupled, np.zeros(3),
             )  # fmt: skip
             states.append((xhat, theta, u_ad, e, sig))
         for a, b in zip(states[0], states[1], strict=True):
             np.testing.assert_array_equal(a, b)
     # the engine's full-product path (a coupling entry far below rounding) flies the same
     Pc = P.copy()
-    Pc[kn.K_PHI + 1] = 1e-200
+    Pc[kn.P_C0 + st.C_PHI + 1] = 1e-200
     assert not axes_decoupled(
-        Pc[kn.K_PHI : kn.K_PHI + 81].reshape(9, 9), mats["G_Be"], mats["BeT_P"]
+        Pc[kn.P_C0 + st.C_PHI : kn.P_C0 + st.C_PHI_END].reshape(9, 9), mats["G_Be"], mats["BeT_P"]
     )
     runs = []
     for p in (prep, dataclasses.replace(prep, P=Pc)):

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from l1track.dynamics.mixer import mix
-from l1track.engine.pack import allocation_matrix
+from l1track.vehicle.geometry import allocation_matrix
 from l1track.vehicle.params import default_vehicle
 
 V = default_vehicle()

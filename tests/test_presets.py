@@ -11,11 +11,12 @@ import pytest
 
 from l1track.analysis.design_checks import check_configuration
 from l1track.control.config import ControllerConfig, ControllerKind
-from l1track.engine.pack import theta_bounds_si
+from l1track.control.resolve import resolve_controller
 from l1track.engine.results import FlightStatus
 from l1track.engine.simulate import simulate
 from l1track.trajectories.library import Circle
 from l1track.validation import ConfigError
+from l1track.vehicle.params import default_vehicle
 from l1track.vehicle.presets import PRESETS, preset
 
 
@@ -35,10 +36,12 @@ def test_preset_passes_checks_and_adaptive_beats_baseline_at_speed(name):
 
 
 def test_projection_bounds_scale_with_weight():
-    lo, hi = theta_bounds_si(ControllerConfig(), 1.0)
+    rc = resolve_controller(ControllerConfig(), default_vehicle())
+    lo, hi = rc.theta_lower, rc.theta_upper
     # the defaults are 5 N, 1 N s/m, 0.2 N s^2/m^2 on the 1 kg vehicle (to rounding)
     np.testing.assert_allclose(hi, [5.0, 5.0, 5.0, 1.0, 0.2], rtol=1e-12)
-    lo_cf, hi_cf = theta_bounds_si(ControllerConfig(), preset("crazyflie").mass_kg)
+    rc_cf = resolve_controller(ControllerConfig(), preset("crazyflie"))
+    lo_cf, hi_cf = rc_cf.theta_lower, rc_cf.theta_upper
     np.testing.assert_allclose(hi_cf, 0.03 * hi, rtol=1e-12)
     np.testing.assert_allclose(lo_cf, 0.03 * lo, rtol=1e-12)
 

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from l1track.control.config import ControllerConfig, ControllerKind
+from l1track.control.resolve import resolve_controller
 from l1track.dynamics.disturbances import Disturbances
 from l1track.engine.options import Noise
-from l1track.engine.pack import theta_bounds_si
 from l1track.engine.results import FlightResult, FlightStatus
 from l1track.engine.simulate import simulate
 from l1track.experiments.delay_margin import delay_margin, diverges
@@ -190,7 +190,8 @@ def test_mass_step_30_percent_on_hover() -> None:
         t = r.histories.t_s
         # settled: no motion left over the last 5 s (1 mm), whatever the offset
         assert np.ptp(e[t >= 25.0]) < 1e-3, name
-        lo, hi = theta_bounds_si(ctrl, veh.mass_kg)
+        rc = resolve_controller(ctrl, veh)
+        lo, hi = rc.theta_lower, rc.theta_upper
         th = r.histories.theta_hat
         # projection bound, 1e-9 absolute: rounding of the projection at the bound
         assert np.all(th >= lo - 1e-9) and np.all(th <= hi + 1e-9), name

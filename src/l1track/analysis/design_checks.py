@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from l1track.analysis.stability import Check, StabilityReport, check_design
 from l1track.control.config import ControllerConfig
-from l1track.engine.pack import theta_bounds_si
+from l1track.control.resolve import resolve_controller
 from l1track.validation import ConfigError, FieldProblem
 from l1track.vehicle.params import Vehicle
 
@@ -28,20 +28,19 @@ def check_configuration(vehicle: Vehicle, controller: ControllerConfig) -> Stabi
     c_q (physical drag is c_l, c_q >= 0; a negative lower bound only leaves the estimator room
     for the attitude-lag force, which is not drag) over ``controller.l1.speed_range_m_s``.
     """
-    m = controller.model_mass_kg if controller.model_mass_kg is not None else vehicle.mass_kg
-    KP, KI, KD = controller.baseline.si(m)
+    rc = resolve_controller(controller, vehicle, with_l1_matrices=False)
     l1 = controller.l1
-    _, hi = theta_bounds_si(controller, m)
+    hi = rc.theta_upper
     return check_design(
-        mass_kg=m,
-        K_P=KP,
-        K_I=KI,
-        K_D=KD,
+        mass_kg=rc.model_mass_kg,
+        K_P=rc.K_P,
+        K_I=rc.K_I,
+        K_D=rc.K_D,
         K_R=controller.attitude.K_R,
         predictor_gain=l1.predictor_gain,
         Q=l1.lyapunov_weight,
         omega_f=l1.filter_cutoff_rad_s,
-        Ts=1.0 / controller.rates.control_hz,
+        Ts=rc.period_s,
         c_l_max=max(float(hi[3]), 0.0),
         c_q_max=max(float(hi[4]), 0.0),
         speed_max=l1.speed_range_m_s,

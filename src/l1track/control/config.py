@@ -19,6 +19,7 @@ import typing
 from dataclasses import dataclass, field
 
 from l1track.validation import Collector, check_in_range, check_positive, check_vector
+from l1track.vehicle.params import GRAVITY_M_S2 as G
 
 __all__ = [
     "AttitudeGains",
@@ -32,8 +33,6 @@ __all__ = [
     "RateLoopGains",
     "Rates",
 ]
-
-G = 9.81
 
 
 class ControllerKind(enum.Enum):

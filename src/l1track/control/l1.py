@@ -132,8 +132,13 @@ def l1_substeps(
     n_sub: int,
     work: np.ndarray,
     decoupled: bool,
+    u_extra: np.ndarray,
 ) -> None:
     """``n_sub`` exact sub-steps of :func:`l1_step` (period ``Ts`` each), ``xe`` and ``r`` held.
+
+    ``u_extra`` (3) [N] is added to the predictor's input u_ad + phi^T theta: the part of the
+    last applied force that the limits changed, when the controller is limit-aware (zeros
+    otherwise; see ``docs/decisions.md``).
 
     The held-input part of the predictor, G_Bref r + G_L x_e, is formed once for all
     sub-steps. When ``decoupled`` (:func:`axes_decoupled`), the products with Phi, G_Be and
@@ -177,7 +182,7 @@ def l1_substeps(
         for i in range(3):
             u_ad[i] = a_f * u_ad[i] - (1.0 - a_f) * sigma_out[i]
         for i in range(3):
-            drive[i] = u_ad[i] + sigma_out[i]
+            drive[i] = u_ad[i] + sigma_out[i] + u_extra[i]
         if decoupled:
             for i in range(9):
                 a = i % 3
@@ -256,4 +261,5 @@ def l1_step(
         1,
         work,
         axes_decoupled(Phi, G_Be, BeT_P),
+        np.zeros(3),
     )

@@ -22,9 +22,11 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from l1track.vehicle.params import GRAVITY_M_S2
+
 FloatArray = NDArray[np.float64]
 
-STANDARD_GRAVITY = 9.81
+STANDARD_GRAVITY = GRAVITY_M_S2
 """Gravitational acceleration used by the paper's gain normalisation, m/s^2."""
 
 N_AXES = 3

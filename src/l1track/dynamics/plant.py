@@ -20,45 +20,85 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from l1track.layout import Layout
 from l1track.math.so3 import quat_to_rot_entries
 
-# state
-X_POS = 0
-X_VEL = 3
-X_QUAT = 6
-X_OMEGA = 10
-X_ROTOR = 13
-X_SIZE = 17
+STATE = Layout(
+    "state",
+    [("position_w", 3), ("velocity_w", 3), ("quat_wb", 4), ("omega_b", 3), ("rotor_speed", 4)],
+)
+"""Plant state x: position [m], velocity [m/s], quaternion (x, y, z, w), body rate [rad/s],
+rotor speeds [rad/s]."""
+X_POS = STATE.at("position_w")
+X_VEL = STATE.at("velocity_w")
+X_QUAT = STATE.at("quat_wb")
+X_OMEGA = STATE.at("omega_b")
+X_ROTOR = STATE.at("rotor_speed")
+X_SIZE = STATE.size
 
-# vehicle vector
-V_MASS = 0
-V_G = 1
-V_J = 2  # 3: Jxx, Jyy, Jzz
-V_A = 5  # 3
-V_B = 8
-V_D = 9  # 3
-V_C = 12
-V_CQ = 13
-V_DRAG_SCALES = 14
-V_KF = 15
-V_KM = 16
-V_TAU_MOTOR = 17
-V_W_MIN = 18
-V_W_MAX = 19
-V_W_HOVER = 20
-V_RX = 21  # 4
-V_RY = 25  # 4
-V_SPIN = 29  # 4
-V_SIZE = 33
+VEHICLE = Layout(
+    "vehicle",
+    [
+        ("mass_kg", 1),
+        ("gravity_m_s2", 1),
+        ("inertia_kg_m2", 3),
+        ("rotor_drag_n_s_per_m", 3),  # A (diagonal, body)
+        ("flex_coupling_n_s", 1),  # B = b S(e3)
+        ("angular_damping_n_m_s", 3),  # D
+        ("offset_coupling_n_s", 1),  # C = c S(e3)
+        ("quadratic_drag_n_s2_per_m2", 1),  # c_q
+        ("rotor_drag_scales_with_speed", 1),  # 0 or 1
+        ("thrust_coeff_n_per_rad2_s2", 1),
+        ("torque_to_thrust_m", 1),
+        ("motor_time_constant_s", 1),
+        ("speed_min_rad_s", 1),
+        ("speed_max_rad_s", 1),
+        ("hover_speed_rad_s", 1),
+        ("rotor_x_m", 4),
+        ("rotor_y_m", 4),
+        ("rotor_spin", 4),  # +1 counter-clockwise seen from above
+    ],
+)
+"""The plant's vehicle vector vp (filled by :mod:`l1track.engine.pack`)."""
+V_MASS = VEHICLE.at("mass_kg")
+V_G = VEHICLE.at("gravity_m_s2")
+V_J = VEHICLE.at("inertia_kg_m2")
+V_A = VEHICLE.at("rotor_drag_n_s_per_m")
+V_B = VEHICLE.at("flex_coupling_n_s")
+V_D = VEHICLE.at("angular_damping_n_m_s")
+V_C = VEHICLE.at("offset_coupling_n_s")
+V_CQ = VEHICLE.at("quadratic_drag_n_s2_per_m2")
+V_DRAG_SCALES = VEHICLE.at("rotor_drag_scales_with_speed")
+V_KF = VEHICLE.at("thrust_coeff_n_per_rad2_s2")
+V_KM = VEHICLE.at("torque_to_thrust_m")
+V_TAU_MOTOR = VEHICLE.at("motor_time_constant_s")
+V_W_MIN = VEHICLE.at("speed_min_rad_s")
+V_W_MAX = VEHICLE.at("speed_max_rad_s")
+V_W_HOVER = VEHICLE.at("hover_speed_rad_s")
+V_RX = VEHICLE.at("rotor_x_m")
+V_RY = VEHICLE.at("rotor_y_m")
+V_SPIN = VEHICLE.at("rotor_spin")
+V_SIZE = VEHICLE.size
 
-# environment / disturbance row
-E_WIND = 0  # 3, world frame [m/s]
-E_LAMBDA = 3
-E_FORCE = 4  # 3, f_e world [N]
-E_TORQUE = 7  # 3, tau_e body [N m]
-E_ETA = 10  # 4, per-rotor effectiveness
-E_PAYLOAD = 14  # added point mass at the centre of mass [kg] (translational dynamics only)
-E_SIZE = 15
+ENVIRONMENT = Layout(
+    "environment",
+    [
+        ("wind_w", 3),  # [m/s]
+        ("control_effectiveness", 1),  # lambda
+        ("force_w", 3),  # f_e [N]
+        ("torque_b", 3),  # tau_e [N m]
+        ("rotor_effectiveness", 4),  # eta_i (faults)
+        ("payload_kg", 1),  # point mass at the centre of mass
+    ],
+)
+"""One row of the disturbance schedule."""
+E_WIND = ENVIRONMENT.at("wind_w")
+E_LAMBDA = ENVIRONMENT.at("control_effectiveness")
+E_FORCE = ENVIRONMENT.at("force_w")
+E_TORQUE = ENVIRONMENT.at("torque_b")
+E_ETA = ENVIRONMENT.at("rotor_effectiveness")
+E_PAYLOAD = ENVIRONMENT.at("payload_kg")
+E_SIZE = ENVIRONMENT.size
 
 
 @njit(cache=True, error_model="numpy")
@@ -223,3 +263,28 @@ def rk4_step(
     inv_n = 1.0 / np.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
     for i in range(4):
         x[X_QUAT + i] *= inv_n
+
+
+@njit(cache=True, error_model="numpy")
+def environment_at(t: float, sched_t: np.ndarray, sched_v: np.ndarray, out: np.ndarray) -> None:
+    """Linear interpolation of the disturbance schedule, held beyond its ends."""
+    n = sched_t.shape[0]
+    if n == 1 or t <= sched_t[0]:
+        for j in range(E_SIZE):
+            out[j] = sched_v[0, j]
+        return
+    if t >= sched_t[n - 1]:
+        for j in range(E_SIZE):
+            out[j] = sched_v[n - 1, j]
+        return
+    lo = 0
+    hi = n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if sched_t[mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    a = (t - sched_t[lo]) / (sched_t[hi] - sched_t[lo])
+    for j in range(E_SIZE):
+        out[j] = (1.0 - a) * sched_v[lo, j] + a * sched_v[hi, j]

@@ -46,53 +46,179 @@ REASON_FROM_CODE = {
     kn.REASON_NON_FINITE: CrashReason.NON_FINITE,
 }
 
-# name -> (first column, width) of the kernel log
-COLUMNS: dict[str, tuple[int, int]] = {
-    "t_s": (kn.L_T, 1),
-    "position_w": (kn.L_POS, 3),
-    "velocity_w": (kn.L_VEL, 3),
-    "quat_wb": (kn.L_QUAT, 4),
-    "omega_b": (kn.L_OMEGA, 3),
-    "position_ref_w": (kn.L_PD, 3),
-    "velocity_ref_w": (kn.L_VD, 3),
-    "acceleration_ref_w": (kn.L_AD, 3),
-    "omega_cmd_b": (kn.L_WC, 3),
-    "thrust_cmd_n": (kn.L_TC, 1),
-    "force_des_w": (kn.L_FD, 3),
-    "u_baseline_n": (kn.L_UBL, 3),
-    "u_adaptive_n": (kn.L_UAD, 3),
-    "theta_hat": (kn.L_THETA, 5),
-    "prediction_error": (kn.L_EHAT, 9),
-    "disturbance_estimate_n": (kn.L_SIGMA, 3),
-    "integrator_m_s": (kn.L_XI, 3),
-    "rotor_speed_rad_s": (kn.L_ROTW, 4),
-    "rotor_thrust_n": (kn.L_ROTT, 4),
-    "throttle_pct": (kn.L_THR, 4),
-    "saturated": (kn.L_SAT, 1),
-    "tilt_rad": (kn.L_TILT, 1),
-    "error_norm_m": (kn.L_ERR, 1),
-    "position_meas_w": (kn.L_PMEAS, 3),
-}
+COLUMNS: dict[str, tuple[int, int]] = {f.name: (f.start, f.width) for f in kn.LOG.fields}
+"""name -> (first column, width) of the kernel log (generated from ``kernel.LOG``)."""
 
 
 @dataclass(frozen=True)
 class Histories:
     """Time-first histories at controller ticks (every ``log_every`` ticks).
 
-    Each attribute named in ``COLUMNS`` is an array (N,) or (N, k); ``R_wb`` is (N, 3, 3).
+    Each history is an array (N,) or (N, k), named as in ``kernel.LOG``; ``R_wb`` is
+    (N, 3, 3).
     """
 
     data: np.ndarray = field(repr=False)
 
-    def __getattr__(self, name: str) -> np.ndarray:
-        if name in COLUMNS:
-            i, w = COLUMNS[name]
-            col = self.data[:, i : i + w]
-            return col[:, 0] if w == 1 else col
-        raise AttributeError(name)
+    def __post_init__(self) -> None:
+        if self.data.ndim != 2 or self.data.shape[1] != kn.L_SIZE:
+            raise ValueError(
+                f"histories need (N, {kn.L_SIZE}) log rows, got shape {self.data.shape} "
+                "(a file written by another version of l1track?)"
+            )
+
+    def _col(self, name: str) -> np.ndarray:
+        i, w = COLUMNS[name]
+        col = self.data[:, i : i + w]
+        return col[:, 0] if w == 1 else col
 
     def __len__(self) -> int:
         return int(self.data.shape[0])
+
+    @property
+    def t_s(self) -> np.ndarray:
+        """time of the logged controller tick [s]."""
+        return self._col("t_s")
+
+    @property
+    def position_w(self) -> np.ndarray:
+        """true position [m]."""
+        return self._col("position_w")
+
+    @property
+    def velocity_w(self) -> np.ndarray:
+        """true velocity [m/s]."""
+        return self._col("velocity_w")
+
+    @property
+    def quat_wb(self) -> np.ndarray:
+        """attitude quaternion (x, y, z, w)."""
+        return self._col("quat_wb")
+
+    @property
+    def omega_b(self) -> np.ndarray:
+        """body rate [rad/s]."""
+        return self._col("omega_b")
+
+    @property
+    def position_ref_w(self) -> np.ndarray:
+        """reference position [m]."""
+        return self._col("position_ref_w")
+
+    @property
+    def velocity_ref_w(self) -> np.ndarray:
+        """reference velocity [m/s]."""
+        return self._col("velocity_ref_w")
+
+    @property
+    def acceleration_ref_w(self) -> np.ndarray:
+        """reference acceleration [m/s^2]."""
+        return self._col("acceleration_ref_w")
+
+    @property
+    def omega_cmd_b(self) -> np.ndarray:
+        """body-rate command of (13) [rad/s]."""
+        return self._col("omega_cmd_b")
+
+    @property
+    def thrust_cmd_n(self) -> np.ndarray:
+        """collective thrust command T_c [N]."""
+        return self._col("thrust_cmd_n")
+
+    @property
+    def force_des_w(self) -> np.ndarray:
+        """desired force f_d after limits [N]."""
+        return self._col("force_des_w")
+
+    @property
+    def u_baseline_n(self) -> np.ndarray:
+        """PID force (19) [N]."""
+        return self._col("u_baseline_n")
+
+    @property
+    def u_adaptive_n(self) -> np.ndarray:
+        """L1 force u_ad (29) [N]."""
+        return self._col("u_adaptive_n")
+
+    @property
+    def theta_hat(self) -> np.ndarray:
+        """theta-hat [c0 (N, 3), c_l (N s/m), c_q (N s^2/m^2)]."""
+        return self._col("theta_hat")
+
+    @property
+    def prediction_error(self) -> np.ndarray:
+        """x_e - x-hat (9)."""
+        return self._col("prediction_error")
+
+    @property
+    def disturbance_estimate_n(self) -> np.ndarray:
+        """phi^T theta-hat [N]."""
+        return self._col("disturbance_estimate_n")
+
+    @property
+    def integrator_m_s(self) -> np.ndarray:
+        """position integrator x_i [m s]."""
+        return self._col("integrator_m_s")
+
+    @property
+    def rotor_speed_rad_s(self) -> np.ndarray:
+        """rotor speeds [rad/s]."""
+        return self._col("rotor_speed_rad_s")
+
+    @property
+    def rotor_thrust_n(self) -> np.ndarray:
+        """rotor thrusts [N]."""
+        return self._col("rotor_thrust_n")
+
+    @property
+    def throttle_pct(self) -> np.ndarray:
+        """commanded throttle of the plant's motor range [%]."""
+        return self._col("throttle_pct")
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """1 when the last mixer call hit a rotor limit."""
+        return self._col("saturated")
+
+    @property
+    def tilt_rad(self) -> np.ndarray:
+        """tilt angle [rad]."""
+        return self._col("tilt_rad")
+
+    @property
+    def error_norm_m(self) -> np.ndarray:
+        """|p - p_d| [m]."""
+        return self._col("error_norm_m")
+
+    @property
+    def position_meas_w(self) -> np.ndarray:
+        """measured position fed back [m]."""
+        return self._col("position_meas_w")
+
+    @property
+    def velocity_meas_w(self) -> np.ndarray:
+        """measured velocity fed back [m/s]."""
+        return self._col("velocity_meas_w")
+
+    @property
+    def predictor_state(self) -> np.ndarray:
+        """L1 predictor state x-hat (9)."""
+        return self._col("predictor_state")
+
+    @property
+    def rate_integrator_rad(self) -> np.ndarray:
+        """rate-loop integrator [rad]."""
+        return self._col("rate_integrator_rad")
+
+    @property
+    def torque_cmd_b(self) -> np.ndarray:
+        """rate-loop torque command [N m]."""
+        return self._col("torque_cmd_b")
+
+    @property
+    def rotor_speed_cmd_rad_s(self) -> np.ndarray:
+        """rotor speed commands [rad/s]."""
+        return self._col("rotor_speed_cmd_rad_s")
 
     @property
     def R_wb(self) -> np.ndarray:
@@ -105,7 +231,7 @@ class Histories:
 
     def as_dict(self) -> dict[str, np.ndarray]:
         """Every named history."""
-        return {k: getattr(self, k) for k in COLUMNS}
+        return {k: self._col(k) for k in COLUMNS}
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ from l1track.validation import (
     check_positive,
     check_vector,
 )
+from l1track.vehicle.params import GRAVITY_M_S2 as G
 
 __all__ = [
     "Circle",
@@ -45,8 +46,6 @@ __all__ = [
     "check_assumption2",
     "kernel_form",
 ]
-
-G = 9.81
 
 
 @dataclass(frozen=True)

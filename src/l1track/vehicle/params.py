@@ -21,9 +21,10 @@ from dataclasses import dataclass, field
 
 from l1track.validation import Collector, check_in_range, check_positive, check_vector
 
-__all__ = ["Aerodynamics", "Rotors", "Vehicle", "default_vehicle"]
+__all__ = ["GRAVITY_M_S2", "Aerodynamics", "Rotors", "Vehicle", "default_vehicle"]
 
-G = 9.81  # m/s^2, the paper's gravitational acceleration
+GRAVITY_M_S2 = 9.81
+"""g [m/s^2]: the one gravity constant of the library (the paper's value)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -184,7 +185,7 @@ class Vehicle:
     @property
     def weight_n(self) -> float:
         """m g [N]."""
-        return self.mass_kg * G
+        return self.mass_kg * GRAVITY_M_S2
 
     @property
     def thrust_to_weight(self) -> float:
@@ -198,5 +199,5 @@ class Vehicle:
 
 
 def default_vehicle() -> Vehicle:
-    """The simulated stand-in for the paper's ANT-X quadrotor (see ``docs/vehicle.md``)."""
+    """The simulated stand-in for the paper's ANT-X quadrotor (drag: ``docs/reproduction.md``)."""
     return Vehicle(name="default")

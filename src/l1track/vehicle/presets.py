@@ -27,11 +27,10 @@ import math
 from collections.abc import Callable
 
 from l1track.validation import ConfigError, FieldProblem
+from l1track.vehicle.params import GRAVITY_M_S2 as G
 from l1track.vehicle.params import Aerodynamics, Rotors, Vehicle, default_vehicle
 
 __all__ = ["PRESETS", "crazyflie", "hummingbird", "preset"]
-
-G = 9.81
 
 
 def _hover_speed(mass_kg: float, k_eta: float) -> float:
