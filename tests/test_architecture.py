@@ -15,12 +15,12 @@ LAYER = {
     "dynamics": 2,
     "trajectories": 2,
     "control": 2,
-    "engine": 3,
-    "analysis": 4,
-    "experiments": 4,
-    "io": 5,
-    "plotting": 5,
-    "cli": 6,
+    "analysis": 3,
+    "engine": 4,
+    "experiments": 5,
+    "io": 6,
+    "plotting": 6,
+    "cli": 7,
 }
 
 

@@ -10,13 +10,15 @@ Example:
 
 from __future__ import annotations
 
+import functools
+
 from l1track.analysis.stability import Check, StabilityReport, check_design
 from l1track.control.config import ControllerConfig
 from l1track.control.resolve import resolve_controller
 from l1track.validation import ConfigError, FieldProblem
 from l1track.vehicle.params import Vehicle
 
-__all__ = ["check_configuration", "require_theorem1"]
+__all__ = ["check_configuration", "require_flyable", "require_theorem1"]
 
 THEOREM1 = (Check.A_REF_HURWITZ, Check.ATTITUDE_GAIN_PD)
 
@@ -76,3 +78,39 @@ def require_theorem1(vehicle: Vehicle, controller: ControllerConfig) -> None:
         )
     if problems:
         raise ConfigError(problems)
+
+
+@functools.lru_cache(maxsize=256)
+def _flyable_problems(vehicle: Vehicle, controller: ControllerConfig) -> tuple[FieldProblem, ...]:
+    try:
+        require_theorem1(vehicle, controller)
+    except ConfigError as err:
+        return err.problems
+    if controller.kind.value != "adaptive":
+        return ()
+    report = check_configuration(vehicle, controller)
+    if report.passed:
+        return ()
+    names = ", ".join(c.name.value for c in report.failed())
+    return (
+        FieldProblem(
+            "controller.l1",
+            names,
+            "the adaptive design fails these stability checks (l1track check shows them); "
+            "pass unsafe=True (--unsafe) to fly it anyway",
+        ),
+    )
+
+
+def require_flyable(vehicle: Vehicle, controller: ControllerConfig) -> None:
+    """What ``simulate`` and ``l1track fly`` refuse without ``unsafe``: Theorem 1 always, and
+    for the adaptive controller every design check of :func:`check_configuration`.
+
+    Cached per (vehicle, controller), so a batch of many seeds checks once.
+
+    Raises:
+        ConfigError: naming the gains and the failed conditions.
+    """
+    problems = _flyable_problems(vehicle, controller)
+    if problems:
+        raise ConfigError(list(problems))

@@ -184,7 +184,6 @@ def _with_feedforward(ctrl: Any, spec: str | None, cfg: Any) -> Any:
 
 
 def _cmd_fly(args: argparse.Namespace) -> int:
-    from l1track.analysis.design_checks import check_configuration, require_theorem1
     from l1track.control.config import ControllerKind
     from l1track.engine.options import Noise
     from l1track.engine.simulate import simulate
@@ -221,15 +220,6 @@ def _cmd_fly(args: argparse.Namespace) -> int:
             raise UsageError("fly: --trajectory waypoints needs --waypoints CSV")
         traj = Waypoints.from_csv(args.waypoints)
     check_assumption2(traj, duration)
-    if not args.unsafe:
-        require_theorem1(cfg.vehicle, ctrl)
-        report = check_configuration(cfg.vehicle, ctrl)
-        if ctrl.kind is ControllerKind.ADAPTIVE and not report.passed:
-            names = ", ".join(c.name.value for c in report.failed())
-            raise UsageError(
-                f"fly: stability checks failed ({names}); run 'l1track check' "
-                "for details or pass --unsafe"
-            )
     noise = Noise.mocap() if args.noise == "mocap" else cfg.noise
     res = simulate(
         traj,
@@ -240,6 +230,7 @@ def _cmd_fly(args: argparse.Namespace) -> int:
         crash=cfg.crash,
         seed=seed,
         settle_s=cfg.flight.settle_s,
+        unsafe=args.unsafe,
     )
     summary = {
         "controller": ctrl.kind.value,

@@ -62,13 +62,22 @@ class BaselineGains:
     K_I: tuple[float, float, float] = (0.129, 0.129, 0.129)
     K_D: tuple[float, float, float] = (0.202, 0.202, 0.202)
     units: GainUnits = GainUnits.WEIGHT_NORMALISED
-    integrator_limit_m_s: float = 2.0  # |x_i| per axis [m s]
+    # integral authority as a force: |K_I x_i| <= integrator_authority * m g per axis [-];
+    # 0.5 holds a 10 m/s wind on the default vehicle (2.9 N of drag; docs/decisions.md D11)
+    integrator_authority: float = 0.5
 
     def __post_init__(self) -> None:
         c = Collector()
         for name in ("K_P", "K_I", "K_D"):
             c.run(check_vector, f"baseline.{name}", getattr(self, name), 3, nonnegative=True)
-        c.run(check_positive, "baseline.integrator_limit_m_s", self.integrator_limit_m_s)
+        c.run(
+            check_in_range,
+            "baseline.integrator_authority",
+            self.integrator_authority,
+            0.0,
+            10.0,
+            lo_open=True,
+        )
         if not isinstance(self.units, GainUnits):
             c.add("baseline.units", self.units, f"must be one of {[u.value for u in GainUnits]}")
         c.raise_if_any()
@@ -131,16 +140,23 @@ class L1Params:
     """L1 adaptive augmentation (27)-(29); theta = [c0 (N, 3), c_l (N s/m), c_q (N s^2/m^2)].
 
     Attributes:
-        adaptation_gain: Gamma_theta, scalar or 5 values, in the units of the PID gains'
-            reading (D3) [-] (default 20; paper: 100).
+        adaptation_gain: Gamma_theta, scalar or 5 values, in ``adaptation_gain_units``
+            (default 100 SI, the paper's value read literally: docs/decisions.md D3).
+        adaptation_gain_units: ``SI``: theta in N, N s/m, N s^2/m^2 and B_e = [0; 0; I/m], as
+            the paper writes (27)-(28); ``WEIGHT_NORMALISED``: Gamma_SI = (m g)^2 Gamma, the
+            library's earlier reading (``L1Params.weight_normalised``).
         filter_cutoff_rad_s: omega_f of (29) [rad/s] (paper: 10).
         predictor_gain: the paper's L (state-predictor injection), L = k I9 [1/s] (paper: 10).
         lyapunov_weight: Q = q I9 of the Lyapunov equation [-] (paper: 1).
-        theta_lower, theta_upper: projection bounds per component, in the units of the
-            gains' reading (D3): weight-normalised, per unit weight m g (c0 [m g], c_l
-            [m g s/m], c_q [m g s^2/m^2]), so one tuning fits vehicles of any mass; SI: N,
-            N s/m, N s^2/m^2. The defaults are 5 N, 1 N s/m, 0.2 N s^2/m^2 on the 1 kg vehicle.
+        theta_lower, theta_upper: projection bounds per component in ``bounds_units``:
+            ``WEIGHT_NORMALISED`` (default), per unit weight m g (c0 [m g], c_l [m g s/m], c_q
+            [m g s^2/m^2]), so one tuning fits vehicles of any mass; ``SI``: N, N s/m,
+            N s^2/m^2. The defaults are 5 N, 1.96 N s/m, 0.98 N s^2/m^2 on the 1 kg vehicle.
             theta-hat itself is logged in SI.
+        bounds_units: units of the projection bounds.
+        limit_aware: when the tilt or collective-thrust limit changes the demanded force, the
+            predictor is driven by the force actually applied (the difference enters (27) at
+            the next tick), so theta-hat does not wind up against its bounds (D12).
         projection_tolerance: epsilon of the smooth projection operator [-].
         substeps: the predictor/adaptation ODE (27)-(28) and the filter (29) are integrated
             in this many exact sub-steps per controller period, the measurement held
@@ -148,29 +164,32 @@ class L1Params:
         speed_range_m_s: the speed range over which the L1-norm condition is checked [m/s].
     """
 
-    # A scalar is accepted and stored as five equal gains. Default 20, not the paper's 100:
-    # at 100 the L1 loop and the attitude lag of the simulated vehicle fall into a limit cycle
-    # (onset between 30 and 50); see docs/decisions.md D3. ``L1Params.paper()`` has 100.
-    adaptation_gain: float | tuple[float, float, float, float, float] = (20.0,) * 5
+    # A scalar is accepted and stored as five equal gains (docs/decisions.md D3).
+    adaptation_gain: float | tuple[float, float, float, float, float] = (100.0,) * 5
+    adaptation_gain_units: GainUnits = GainUnits.SI
     filter_cutoff_rad_s: float = 10.0
     predictor_gain: float = 10.0
     lyapunov_weight: float = 1.0
     # c_l, c_q may be negative: the position loop also sees the attitude-lag force, which
     # pushes along the velocity (paper-notes 1b); see docs/reproduction.md.
+    # per unit weight: 5 N, 1.96 N s/m, 0.98 N s^2/m^2 on the 1 kg vehicle (D3: the c_l, c_q
+    # bounds of 1 and 0.2 pinned theta-hat on Eight 2, where Adaptive then lost to Baseline)
     theta_lower: tuple[float, float, float, float, float] = (
         -5.0 / G,
         -5.0 / G,
         -5.0 / G,
-        -1.0 / G,
-        -0.2 / G,
+        -0.2,
+        -0.1,
     )
     theta_upper: tuple[float, float, float, float, float] = (
         5.0 / G,
         5.0 / G,
         5.0 / G,
-        1.0 / G,
-        0.2 / G,
+        0.2,
+        0.1,
     )
+    bounds_units: GainUnits = GainUnits.WEIGHT_NORMALISED
+    limit_aware: bool = False
     projection_tolerance: float = 0.1
     substeps: int = 10
     speed_range_m_s: float = 4.0
@@ -182,8 +201,22 @@ class L1Params:
 
     @classmethod
     def paper(cls) -> L1Params:
-        """The paper's tuning: Gamma = 100, omega_f = 10 rad/s, L = 10 I9, Q = I9."""
-        return cls(adaptation_gain=100.0)
+        """The paper's tuning read literally: Gamma_SI = 100, omega_f = 10 rad/s, L = 10 I9, Q = I9.
+
+        The paper prints no projection bounds and no limit handling: the library's default
+        bounds and the paper's plain predictor (no limit awareness) are used. This is the
+        library default (docs/decisions.md D3).
+        """
+        return cls(adaptation_gain=100.0, adaptation_gain_units=GainUnits.SI, limit_aware=False)
+
+    @classmethod
+    def weight_normalised(cls, gamma: float = 20.0) -> L1Params:
+        """Gamma in the weight-normalised reading, Gamma_SI = (m g)^2 gamma (the earlier default).
+
+        ``L1Params.weight_normalised(20)`` was the library's default before D3 was rewritten
+        (Gamma_SI = 1,925 on the 1 kg vehicle); ``weight_normalised(100)`` limit-cycles.
+        """
+        return cls(adaptation_gain=gamma, adaptation_gain_units=GainUnits.WEIGHT_NORMALISED)
 
     def __post_init__(self) -> None:
         c = Collector()
@@ -191,6 +224,15 @@ class L1Params:
         if isinstance(ag, int | float) and not isinstance(ag, bool):
             object.__setattr__(self, "adaptation_gain", (float(ag),) * 5)
         c.run(check_vector, "l1.adaptation_gain", self.adaptation_gain, 5, positive=True)
+        for name in ("adaptation_gain_units", "bounds_units"):
+            if not isinstance(getattr(self, name), GainUnits):
+                c.add(
+                    f"l1.{name}",
+                    getattr(self, name),
+                    f"must be one of {[u.value for u in GainUnits]}",
+                )
+        if not isinstance(self.limit_aware, bool):
+            c.add("l1.limit_aware", self.limit_aware, "must be true or false")
         c.run(check_positive, "l1.filter_cutoff_rad_s", self.filter_cutoff_rad_s)
         c.run(check_positive, "l1.predictor_gain", self.predictor_gain)
         c.run(check_positive, "l1.lyapunov_weight", self.lyapunov_weight)

@@ -71,7 +71,7 @@ class ResolvedController:
         gravity_m_s2: g [m/s^2].
         period_s: controller period Ts [s]; rate_period_s: rate-loop period [s].
         K_P, K_I, K_D: PID gains [N/m, N/(m s), N s/m].
-        integrator_limit_m_s: |x_i| clamp per axis [m s].
+        integrator_limit_m_s: |x_i| clamp per axis [m s] (``integrator_authority`` m g / K_I).
         adaptation_gain: Gamma in SI (theta in N, N s/m, N s^2/m^2; B_e = [0; 0; I/m]).
         theta_lower, theta_upper: projection bounds in SI.
         filter_pole: exp(-omega_f Ts / substeps).
@@ -88,7 +88,7 @@ class ResolvedController:
     K_P: Vec3
     K_I: Vec3
     K_D: Vec3
-    integrator_limit_m_s: float
+    integrator_limit_m_s: Vec3
     adaptation_gain: np.ndarray
     theta_lower: np.ndarray
     theta_upper: np.ndarray
@@ -142,7 +142,7 @@ class ResolvedController:
             "rotor_speed_max_rad_s": r.speed_max_rad_s,
             "min_thrust_fraction": c.limits.min_thrust_fraction,
             "l1_substeps": c.l1.substeps,
-            "limit_aware": 0.0,
+            "limit_aware": 1.0 if c.l1.limit_aware else 0.0,
         }
         if self.l1 is not None:
             values.update(
@@ -183,9 +183,9 @@ def resolve_controller(
     KP, KI, KD = config.baseline.si(m)
     l1 = config.l1
     gamma = _vec(l1.adaptation_gain)
-    if config.baseline.units is GainUnits.WEIGHT_NORMALISED:
+    if l1.adaptation_gain_units is GainUnits.WEIGHT_NORMALISED:
         gamma = gamma * (m * g) ** 2
-    bound_scale = m * g if config.baseline.units is GainUnits.WEIGHT_NORMALISED else 1.0
+    bound_scale = m * g if l1.bounds_units is GainUnits.WEIGHT_NORMALISED else 1.0
     lo = bound_scale * _vec(l1.theta_lower)
     hi = bound_scale * _vec(l1.theta_upper)
     Ts_sub = Ts / l1.substeps
@@ -214,7 +214,9 @@ def resolve_controller(
         K_P=KP,  # type: ignore[arg-type]
         K_I=KI,  # type: ignore[arg-type]
         K_D=KD,  # type: ignore[arg-type]
-        integrator_limit_m_s=config.baseline.integrator_limit_m_s,
+        integrator_limit_m_s=tuple(  # type: ignore[arg-type]
+            config.baseline.integrator_authority * m * g / k if k > 0.0 else 1.0e12 for k in KI
+        ),
         adaptation_gain=gamma,
         theta_lower=lo,
         theta_upper=hi,

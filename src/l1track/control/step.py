@@ -62,7 +62,7 @@ CONTROLLER = Layout(
         ("K_P", 3),  # N/m
         ("K_I", 3),  # N/(m s)
         ("K_D", 3),  # N s/m
-        ("integrator_limit_m_s", 1),  # |x_i| per axis
+        ("integrator_limit_m_s", 3),  # |x_i| per axis
         ("K_R", 3),  # rad/s
         ("use_planned_rate", 1),  # 0/1: omega_p feed-forward of (13)
         ("tilt_max_rad", 1),
@@ -411,9 +411,9 @@ def position_attitude_update(
     attitude_law_into(R, R_p, cp[C_KR:C_KR_END], wp, R_e, cs[S_WC:S_WC_END])
     # integrator (18) with conditional anti-windup and clamp
     hold = limited or cs[S_SAT_LAST] > 0.5
-    xmax = cp[C_XI_MAX]
     for i in range(3):
         if not (hold and cs[S_XI + i] * ep[i] > 0.0):
+            xmax = cp[C_XI_MAX + i]
             cs[S_XI + i] = min(max(cs[S_XI + i] + Ts * ep[i], -xmax), xmax)
     return fallback
 

@@ -231,7 +231,7 @@ def describe(P: np.ndarray) -> str:
     Example:
         >>> from l1track.engine.simulate import prepare_flight
         >>> from l1track.trajectories.library import Hover
-        >>> text = describe(prepare_flight(Hover(), duration_s=1.0).P)
+        >>> text = describe(prepare_flight(Hover(), duration_s=3.0).P)
         >>> print(text.splitlines()[0])
         vehicle[0] mass_kg = 1
     """

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from l1track.analysis.design_checks import require_flyable
 from l1track.control.config import ControllerConfig
 from l1track.dynamics.disturbances import Disturbances
 from l1track.dynamics.plant import E_LAMBDA
@@ -66,6 +67,7 @@ def prepare_flight(
     seed: int = 0,
     settle_s: float = 2.0,
     rmse_window_s: tuple[float, float] | None = None,
+    unsafe: bool = False,
 ) -> PreparedFlight:
     """Validate and pack one flight (see :func:`simulate` for the arguments)."""
     vehicle = vehicle if vehicle is not None else default_vehicle()
@@ -94,6 +96,8 @@ def prepare_flight(
     ):
         c.add("seed", seed, "must be an integer in [0, 2^32)")
     c.raise_if_any()
+    if not unsafe:
+        require_flyable(vehicle, controller)
     rates = controller.rates
     n_steps = round(duration_s * rates.physics_hz)
     n_ctrl = n_steps // rates.steps_per_control + 1
@@ -177,6 +181,7 @@ class FlightSpec:
     seed: int = 0
     settle_s: float = 2.0
     rmse_window_s: tuple[float, float] | None = None
+    unsafe: bool = False
 
     def prepare(self) -> PreparedFlight:
         """Validate and pack the flight (:func:`prepare_flight`)."""
@@ -191,6 +196,7 @@ class FlightSpec:
             seed=self.seed,
             settle_s=self.settle_s,
             rmse_window_s=self.rmse_window_s,
+            unsafe=self.unsafe,
         )
 
 
@@ -243,6 +249,7 @@ def simulate(
     log_every: int = 1,
     settle_s: float = 2.0,
     rmse_window_s: tuple[float, float] | None = None,
+    unsafe: bool = False,
 ) -> FlightResult:
     """Fly ``trajectory`` in closed loop and return the result; never raises for a bad flight.
 
@@ -258,6 +265,8 @@ def simulate(
         log: keep histories at controller ticks; ``log_every`` ticks per row.
         settle_s: RMSE window starts this long after the trajectory's steady start [s].
         rmse_window_s: explicit (start, end) RMSE window [s], overriding the default.
+        unsafe: fly a configuration that fails the design checks (Theorem 1; for the adaptive
+            controller also the L1 checks), as ``l1track fly --unsafe`` does.
 
     Returns:
         A :class:`FlightResult`. Bad inputs raise :class:`l1track.validation.ConfigError`
@@ -276,6 +285,7 @@ def simulate(
         seed=seed,
         settle_s=settle_s,
         rmse_window_s=rmse_window_s,
+        unsafe=unsafe,
     )
     rows = (prep.n_ctrl + log_every - 1) // log_every if log else 0
     logbuf = np.zeros((rows, kn.L_SIZE))

@@ -70,19 +70,19 @@ PAPER: dict[Row, dict[str, float | None]] = {
     ("eight", 1.0): {"baseline": 0.045, "compensative": 0.050, "adaptive": 0.041},
     ("eight", 2.0): {"baseline": 0.287, "compensative": 0.233, "adaptive": 0.169},
 }
-# Adaptation gain of the reproduction's Adaptive column (weight-normalised units, as the
-# paper's 100): a gain margin of 2 below the onset of the noise-excited hover limit cycle,
-# which lies between 30 and 50 on this vehicle (``hover_gain_scan``; docs/reproduction.md).
-# One value for every row; the paper's 100 is flown as the column "adaptive_paper".
-ADAPTATION_GAIN = L1Params().gamma[0]  # the library default
+# The Adaptive column flies the library default, the paper's tuning read literally
+# (Gamma_SI = 100; docs/decisions.md D3); the earlier default, Gamma = 20 in the
+# weight-normalised reading (Gamma_SI = 1,925 on 1 kg), is flown as "adaptive_wn20".
+ADAPTATION_GAIN = L1Params().gamma[0]  # the library default, SI
 PAPER_ADAPTATION_GAIN = L1Params.paper().gamma[0]
-COLUMNS = ("baseline", "compensative", "adaptive", "adaptive_wp", "adaptive_paper")
+WN_ADAPTATION_GAIN = 20.0
+COLUMNS = ("baseline", "compensative", "adaptive", "adaptive_wp", "adaptive_wn20")
 LABELS = {
     "baseline": "Baseline",
     "compensative": "Compensative",
-    "adaptive": f"Adaptive (Γ={ADAPTATION_GAIN:g})",
-    "adaptive_wp": f"Adaptive + ω_p (Γ={ADAPTATION_GAIN:g})",
-    "adaptive_paper": f"Adaptive, paper Γ={PAPER_ADAPTATION_GAIN:g}",
+    "adaptive": f"Adaptive (paper, Γ_SI={ADAPTATION_GAIN:g})",
+    "adaptive_wp": f"Adaptive + ω_p (Γ_SI={ADAPTATION_GAIN:g})",
+    "adaptive_wn20": f"Adaptive, Γ={WN_ADAPTATION_GAIN:g} weight-normalised",
 }
 
 
@@ -94,16 +94,14 @@ def trajectory_for(row: Row) -> Circle | Eight:
 
 def controllers(identification: IdentificationResult | None) -> dict[str, ControllerConfig]:
     """The flown controllers by column name (the Compensative one needs the identification)."""
-    adaptive = ControllerConfig(
-        kind=ControllerKind.ADAPTIVE, l1=L1Params(adaptation_gain=ADAPTATION_GAIN)
-    )
+    adaptive = ControllerConfig(kind=ControllerKind.ADAPTIVE, l1=L1Params())
     out = {"baseline": ControllerConfig(kind=ControllerKind.BASELINE)}
     if identification is not None:
         out["compensative"] = compensative_config(identification.feedforward)
     out["adaptive"] = adaptive
     out["adaptive_wp"] = replace(adaptive, attitude=AttitudeGains(use_planned_rate=True))
-    out["adaptive_paper"] = ControllerConfig(
-        kind=ControllerKind.ADAPTIVE, l1=L1Params(adaptation_gain=PAPER_ADAPTATION_GAIN)
+    out["adaptive_wn20"] = ControllerConfig(
+        kind=ControllerKind.ADAPTIVE, l1=L1Params.weight_normalised(WN_ADAPTATION_GAIN)
     )
     return out
 
@@ -283,16 +281,16 @@ class _Progress:
 
 
 def hover_gain_scan(
-    gains: Sequence[float] = (5.0, 10.0, 20.0, 30.0, 50.0, 100.0),
+    gains: Sequence[float] = (100.0, 300.0, 1000.0, 2000.0, 4000.0, 10000.0),
     *,
     vehicle: Vehicle | None = None,
     seeds: Sequence[int] = (0, 1, 2),
     on_done: Callable[[int], None] | None = None,
 ) -> list[dict[str, float]]:
-    """Hover under motion-capture noise for each adaptation gain: median RMSE and max tilt.
+    """Hover under motion-capture noise for each adaptation gain Gamma_SI: RMSE and max tilt.
 
-    The noise-excited limit cycle of the L1 loop with the attitude lag shows as a jump of the
-    hover RMSE and tilt; ``ADAPTATION_GAIN`` keeps a gain margin of 2 below its onset.
+    The limit cycle of the L1 loop with the attitude lag (a Hopf instability, D3) shows as a
+    jump of the hover RMSE and tilt.
     """
     from l1track.trajectories.library import Hover
 
@@ -301,7 +299,7 @@ def hover_gain_scan(
             Hover(),
             vehicle=vehicle,
             controller=ControllerConfig(
-                kind=ControllerKind.ADAPTIVE, l1=L1Params(adaptation_gain=float(g))
+                kind=ControllerKind.ADAPTIVE, l1=replace(L1Params(), adaptation_gain=float(g))
             ),
             noise=Noise.mocap(),
             seed=s,
@@ -466,7 +464,7 @@ def reproduce(
     thrust: dict[str, list[tuple[float, float, bool, float]]] = {}
     scan: list[dict[str, float]] = []
     if extras:
-        main3 = {k: cfgs[k] for k in ("baseline", "compensative", "adaptive", "adaptive_paper")}
+        main3 = {k: cfgs[k] for k in ("baseline", "compensative", "adaptive", "adaptive_wn20")}
         n_env = 17 * len(main3)
         bar.grow(n_env + 24 * len(main3) + 18)
         bar.stage("speed envelope")

@@ -32,7 +32,7 @@ from l1track.experiments.table2 import (
     COLUMNS,
     LABELS,
     PAPER,
-    PAPER_ADAPTATION_GAIN,
+    WN_ADAPTATION_GAIN,
     Cell,
     Table2Result,
 )
@@ -58,7 +58,7 @@ def table_markdown(res: Table2Result) -> str:
     """Table II, simulated next to the paper, with % improvement over Baseline."""
     head = (
         "| trajectory | Ω [rad/s] | Baseline sim | paper | Compensative sim | paper | "
-        "Adaptive sim | paper | Adaptive + ω_p sim | Adaptive Γ=100 sim | "
+        "Adaptive sim | paper | Adaptive + ω_p sim | Adaptive Γ=20 (w.-n.) sim | "
         "Comp. vs Base sim / paper | Adapt. vs Base sim / paper |"
     )
     lines = [head, "|" + "---|" * 12]
@@ -73,7 +73,7 @@ def table_markdown(res: Table2Result) -> str:
             f"| {r.trajectory.capitalize()} | {r.omega:g} | {_fmt(r.cells['baseline'])} | "
             f"{_fmt_paper(pb)} | {_fmt(r.cells.get('compensative'))} | {_fmt_paper(pc)} | "
             f"{_fmt(r.cells['adaptive'])} | {_fmt_paper(pa)} | "
-            f"{_fmt(r.cells.get('adaptive_wp'))} | {_fmt(r.cells.get('adaptive_paper'))} | "
+            f"{_fmt(r.cells.get('adaptive_wp'))} | {_fmt(r.cells.get('adaptive_wn20'))} | "
             f"{_pct(r.improvement_pct('compensative'))} / {ppct(pc)} | "
             f"{_pct(r.improvement_pct('adaptive'))} / {ppct(pa)} |"
         )
@@ -180,8 +180,9 @@ def report_markdown(res: Table2Result) -> str:
         "N s^2/m^2 (calibrated to the Baseline column, `scripts/calibrate.py`).",
         "- Gains (paper, weight-normalised): K_P = 0.377, K_I = 0.129, K_D = 0.202; "
         "K_R = diag(2.8, 2.8, 17.2), omega_p off (except the '+ ω_p' column); "
-        f"L1: ω_f = 10 rad/s, L = 10, Q = I9, Γ = {ADAPTATION_GAIN:g} (the paper's "
-        f"{PAPER_ADAPTATION_GAIN:g} in its own column; see docs/reproduction.md).",
+        f"L1: ω_f = 10 rad/s, L = 10, Q = I9, Γ_SI = {ADAPTATION_GAIN:g} (the paper's value "
+        f"read literally); the earlier default Γ = {WN_ADAPTATION_GAIN:g} weight-normalised "
+        "in its own column (docs/decisions.md D3).",
         f"- Compensative: c_l = {ident.linear_n_s_per_m:.4f} N s/m, c_q = "
         f"{ident.quadratic_n_s2_per_m2:.4f} N s^2/m^2, identified by Nelder-Mead on "
         f"{ident.trajectory} {ident.omega_rad_s:g} rad/s in {ident.evaluations} flights "

@@ -37,7 +37,7 @@ COLORS = {
     "compensative": "tab:orange",
     "adaptive": "tab:green",
     "adaptive_wp": "tab:olive",
-    "adaptive_paper": "tab:purple",
+    "adaptive_wn20": "tab:purple",
 }
 
 
