@@ -1,5 +1,11 @@
 """Stability checks of a whole configuration (vehicle + controller), as ``l1track check`` runs.
 
+:func:`check_configuration` resolves the configuration to SI (:func:`axis_loop_from_config` and
+the pack helpers) and runs the SI checks of :mod:`l1track.analysis.stability` and
+:mod:`l1track.analysis.lag_loop`. The SI resolution is the only place here that knows how the
+configuration's units are read (``engine/pack.py:adaptation_gain_si``, ``BaselineGains.si``,
+``theta_bounds_si``).
+
 Example:
     >>> from l1track.analysis.design_checks import check_configuration
     >>> from l1track.control.config import ControllerConfig
@@ -10,29 +16,138 @@ Example:
 
 from __future__ import annotations
 
-from l1track.analysis.stability import Check, StabilityReport, check_design
+from types import MappingProxyType
+
+from l1track.analysis.lag_loop import AxisLoop, DerivedLag, IdentifiedLag
+from l1track.analysis.stability import (
+    Check,
+    StabilityReport,
+    check_a_ref_hurwitz,
+    check_attitude_gain,
+    check_attitude_lag_margin,
+    check_design,
+    check_force_authority,
+    wind_force_n,
+)
 from l1track.control.config import ControllerConfig
-from l1track.engine.pack import theta_bounds_si
+from l1track.engine.pack import adaptation_gain_si, theta_bounds_si
 from l1track.validation import ConfigError, FieldProblem
 from l1track.vehicle.params import Vehicle
 
-__all__ = ["check_configuration", "require_theorem1"]
+__all__ = [
+    "DRAG_CLASS_FACTOR",
+    "LATENCY_BUDGET_S",
+    "WIND_SPEED_M_S",
+    "axis_loop_from_config",
+    "check_configuration",
+    "derived_lag",
+    "require_theorem1",
+]
 
 THEOREM1 = (Check.A_REF_HURWITZ, Check.ATTITUDE_GAIN_PD)
 
+LATENCY_BUDGET_S = 0.020
+"""Measurement latency the hover loop must tolerate, s: a motion-capture system's own latency
+(a few ms at 100-360 Hz) plus the ground-station radio link (docs/checks.md)."""
 
-def check_configuration(vehicle: Vehicle, controller: ControllerConfig) -> StabilityReport:
-    """Theorem 1, predictor, sampling and L1-norm checks for this vehicle and tuning.
+WIND_SPEED_M_S = 10.0
+"""Steady wind whose drag the integrator and the c0 bound must be able to hold, m/s."""
 
-    The L1-norm condition bounds the plant's drag by the upper projection bounds of c_l and
-    c_q (physical drag is c_l, c_q >= 0; a negative lower bound only leaves the estimator room
-    for the attitude-lag force, which is not drag) over ``controller.l1.speed_range_m_s``.
+DRAG_CLASS_FACTOR = 2.0
+"""The L1-norm condition's uncertainty class: drag up to this multiple of the configured
+vehicle's, capped by the projection box (docs/decisions.md D13)."""
+
+
+def _model_mass(vehicle: Vehicle, controller: ControllerConfig) -> float:
+    return controller.model_mass_kg if controller.model_mass_kg is not None else vehicle.mass_kg
+
+
+def derived_lag(vehicle: Vehicle, controller: ControllerConfig) -> DerivedLag:
+    """The pitch axis's attitude/rate/motor path from the vehicle and the configured gains."""
+    K_R = controller.attitude.K_R
+    rl = controller.rate_loop
+    a = vehicle.aero
+    return DerivedLag(
+        attitude_gain_rad_s=0.5 * (K_R[0] + K_R[2]),  # (tr(K_R) - K_R[1]) / 2, pitch
+        rate_kp=rl.kp[1],
+        rate_ki=rl.ki[1],
+        rate_kd=rl.kd[1],
+        inertia_kg_m2=vehicle.inertia_kg_m2[1],
+        motor_time_constant_s=vehicle.rotors.motor_time_constant_s,
+        angular_damping_n_m_s=a.angular_damping_n_m_s[1],
+        offset_coupling_n_s=a.offset_coupling_n_s,
+        flex_coupling_n_s=a.flex_coupling_n_s,
+        control_effectiveness=vehicle.control_effectiveness,
+        rate_loop_hz=controller.rates.rate_loop_hz,
+    )
+
+
+def axis_loop_from_config(
+    vehicle: Vehicle,
+    controller: ControllerConfig,
+    *,
+    attitude_model: IdentifiedLag | None = None,
+) -> AxisLoop:
+    """The x-axis hover loop of this configuration in SI (Gamma_SI of c0, gains in N/m ...).
+
+    Args:
+        vehicle: the plant.
+        controller: the configuration (units resolved with today's pack helpers).
+        attitude_model: an identified force lag to use instead of the derived one.
     """
-    m = controller.model_mass_kg if controller.model_mass_kg is not None else vehicle.mass_kg
+    m = _model_mass(vehicle, controller)
+    KP, KI, KD = controller.baseline.si(m)
+    l1 = controller.l1
+    return AxisLoop(
+        mass_kg=vehicle.mass_kg,
+        model_mass_kg=m,
+        K_P=KP[0],
+        K_I=KI[0],
+        K_D=KD[0],
+        gamma_si=float(adaptation_gain_si(controller, m)[0]),
+        omega_f=l1.filter_cutoff_rad_s,
+        predictor_gain=l1.predictor_gain,
+        lyapunov_weight=l1.lyapunov_weight,
+        linear_drag_n_s_per_m=vehicle.aero.rotor_drag_n_s_per_m[0],
+        lag=attitude_model if attitude_model is not None else derived_lag(vehicle, controller),
+        control_hz=controller.rates.control_hz,
+        physics_hz=controller.rates.physics_hz,
+        substeps=l1.substeps,
+    )
+
+
+def check_configuration(
+    vehicle: Vehicle,
+    controller: ControllerConfig,
+    *,
+    latency_budget_s: float = LATENCY_BUDGET_S,
+    wind_speed_m_s: float = WIND_SPEED_M_S,
+    attitude_model: IdentifiedLag | None = None,
+) -> StabilityReport:
+    """Theorem 1, predictor, sampling, L1-norm, attitude-lag and force-authority checks.
+
+    The L1-norm condition bounds the plant's drag by an uncertainty class: up to
+    ``DRAG_CLASS_FACTOR`` times the configured vehicle's drag (rotor drag, largest axis, and
+    c_q), capped by the upper projection bounds of c_l and c_q, over
+    ``controller.l1.speed_range_m_s``. The projection box itself is an estimator constraint (it
+    also leaves room for the attitude-lag force, which is not drag), not the plant's uncertainty
+    (``docs/decisions.md`` D13).
+
+    Args:
+        vehicle: the plant.
+        controller: the configuration.
+        latency_budget_s: measurement latency the hover loop must tolerate, s.
+        wind_speed_m_s: the wind whose drag the force authorities are compared with, m/s.
+        attitude_model: an identified force lag instead of the one derived from the gains.
+    """
+    m = _model_mass(vehicle, controller)
     KP, KI, KD = controller.baseline.si(m)
     l1 = controller.l1
     _, hi = theta_bounds_si(controller, m)
-    return check_design(
+    a = vehicle.aero
+    c_l_class = min(max(float(hi[3]), 0.0), DRAG_CLASS_FACTOR * max(a.rotor_drag_n_s_per_m))
+    c_q_class = min(max(float(hi[4]), 0.0), DRAG_CLASS_FACTOR * a.quadratic_drag_n_s2_per_m2)
+    base = check_design(
         mass_kg=m,
         K_P=KP,
         K_I=KI,
@@ -42,10 +157,45 @@ def check_configuration(vehicle: Vehicle, controller: ControllerConfig) -> Stabi
         Q=l1.lyapunov_weight,
         omega_f=l1.filter_cutoff_rad_s,
         Ts=1.0 / controller.rates.control_hz,
-        c_l_max=max(float(hi[3]), 0.0),
-        c_q_max=max(float(hi[4]), 0.0),
+        c_l_max=c_l_class,
+        c_q_max=c_q_class,
         speed_max=l1.speed_range_m_s,
     )
+    loop = axis_loop_from_config(vehicle, controller, attitude_model=attitude_model)
+    wind = wind_force_n(
+        wind_speed_m_s,
+        linear_drag_n_s_per_m=max(a.rotor_drag_n_s_per_m[:2]),
+        quadratic_drag_n_s2_per_m2=a.quadratic_drag_n_s2_per_m2,
+    )
+    integ = min(KI[:2]) * controller.baseline.integrator_limit_m_s
+    c0 = float(min(hi[0], hi[1]))
+    extra = (
+        check_attitude_lag_margin(loop, latency_budget_s=latency_budget_s),
+        check_force_authority(
+            Check.INTEGRATOR_FORCE_AUTHORITY,
+            integ,
+            wind_force=wind,
+            wind_speed_m_s=wind_speed_m_s,
+            what="integrator authority K_I x integrator_limit",
+            advisory=True,
+        ),
+        check_force_authority(
+            Check.ADAPTATION_FORCE_AUTHORITY,
+            c0,
+            wind_force=wind,
+            wind_speed_m_s=wind_speed_m_s,
+            what="adaptation authority (c0 projection bound)",
+            advisory=False,
+        ),
+    )
+    parameters = {
+        **dict(base.parameters),
+        "gamma_si_c0": loop.gamma_si,
+        "latency_budget_s": latency_budget_s,
+        "wind_speed_m_s": wind_speed_m_s,
+        "wind_force_n": wind,
+    }
+    return StabilityReport(checks=base.checks + extra, parameters=MappingProxyType(parameters))
 
 
 def require_theorem1(vehicle: Vehicle, controller: ControllerConfig) -> None:
@@ -54,11 +204,14 @@ def require_theorem1(vehicle: Vehicle, controller: ControllerConfig) -> None:
     Raises:
         ConfigError: A_ref not Hurwitz, or tr(K_R) I - K_R not positive definite.
     """
-    report = check_configuration(vehicle, controller)
+    m = _model_mass(vehicle, controller)
+    KP, KI, KD = controller.baseline.si(m)
+    hurwitz = check_a_ref_hurwitz(m, KI, KP, KD)
+    attitude = check_attitude_gain(controller.attitude.K_R)
     problems = []
     b = controller.baseline
-    if not report[Check.A_REF_HURWITZ].passed:
-        r = report[Check.A_REF_HURWITZ]
+    if not hurwitz.passed:
+        r = hurwitz
         problems.append(
             FieldProblem(
                 "controller.baseline",
@@ -66,8 +219,8 @@ def require_theorem1(vehicle: Vehicle, controller: ControllerConfig) -> None:
                 f"A_ref is not Hurwitz (max Re eig = {r.value:.4g} 1/s; Theorem 1): {r.detail}",
             )
         )
-    if not report[Check.ATTITUDE_GAIN_PD].passed:
-        r = report[Check.ATTITUDE_GAIN_PD]
+    if not attitude.passed:
+        r = attitude
         problems.append(
             FieldProblem(
                 "controller.attitude.K_R",

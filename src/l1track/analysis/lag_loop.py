@@ -474,12 +474,21 @@ def delay_margin(loop: AxisLoop, *, max_latency_s: float = 0.5) -> float:
 
     Returns:
         0.0 when unstable without latency; ``inf`` when stable up to ``max_latency_s``.
-        Latencies are scanned step by step (the response is not monotone in the latency).
+        Latencies are scanned in strides of 5 steps and the first unstable stride step by step.
     """
     n_max = round(max_latency_s * loop.physics_hz)
-    for n in range(n_max + 1):
+    if spectral_radius(loop, 0) >= 1.0:
+        return 0.0
+    stride = 5  # coarse scan, then every step of the first unstable stride
+    for n in range(stride, n_max + stride, stride):
+        n = min(n, n_max)
         if spectral_radius(loop, n) >= 1.0:
+            for k in range(n - stride + 1, n):
+                if spectral_radius(loop, k) >= 1.0:
+                    return k / loop.physics_hz
             return n / loop.physics_hz
+        if n == n_max:
+            break
     return math.inf
 
 

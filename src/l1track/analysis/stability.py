@@ -12,6 +12,14 @@
 7. The L1-norm condition of [12, eq. 2.165], ``||G||_L1 * lipschitz_bound < 1`` with
    ``G(s) = H(s)(1 - C(s))``, ``H(s) = (sI - A_ref)^{-1} B_e``, ``C(s) = ω_f/(s + ω_f)``.
 
+Checked by :mod:`l1track.analysis.design_checks` on a whole configuration, besides these:
+
+8. ``attitude_lag_margin``: the hover axis with the attitude lag (:mod:`l1track.analysis.lag_loop`)
+   is stable with a delay margin above a latency budget (:func:`check_attitude_lag_margin`).
+9. ``integrator_force_authority`` (advisory) and ``adaptation_force_authority``: the integrator
+   clamp times K_I and the c0 projection bound, in N, against the drag of a stated wind
+   (:func:`check_force_authority`).
+
 Units are SI throughout; gains are the SI diagonals (3,) (see :mod:`l1track.control.l1_design`).
 """
 
@@ -28,6 +36,7 @@ import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike
 
+from l1track.analysis.lag_loop import AxisLoop, analyse_axis_loop
 from l1track.analysis.l1_norm import (  # re-exported: the checks below use them
     drag_lipschitz_bound,
     l1_condition,
@@ -63,6 +72,9 @@ class Check(StrEnum):
     DISCRETE_BASELINE_STABLE = "discrete_baseline_stable"
     FILTER_BELOW_NYQUIST = "filter_below_nyquist"
     L1_NORM_CONDITION = "l1_norm_condition"
+    ATTITUDE_LAG_MARGIN = "attitude_lag_margin"
+    INTEGRATOR_FORCE_AUTHORITY = "integrator_force_authority"
+    ADAPTATION_FORCE_AUTHORITY = "adaptation_force_authority"
 
 
 @dataclass(frozen=True)
@@ -77,6 +89,7 @@ class CheckResult:
         detail: Human-readable statement of the condition and the numbers.
         margin: Distance to the bound, positive when passed: ``threshold - value`` for upper bounds,
             ``value - threshold`` for lower bounds.
+        advisory: a warning only: a failed advisory check does not fail the report.
     """
 
     name: Check
@@ -85,6 +98,7 @@ class CheckResult:
     threshold: float
     detail: str
     margin: float
+    advisory: bool = False
 
 
 def _upper_bound(name: Check, value: float, threshold: float, detail: str) -> CheckResult:
@@ -119,12 +133,16 @@ class StabilityReport:
 
     @property
     def passed(self) -> bool:
-        """True if every check passed."""
-        return all(check.passed for check in self.checks)
+        """True if every check passed (a failed advisory check only warns)."""
+        return all(check.passed or check.advisory for check in self.checks)
 
     def failed(self) -> tuple[CheckResult, ...]:
-        """The checks that did not pass."""
-        return tuple(check for check in self.checks if not check.passed)
+        """The checks that did not pass (advisory ones excluded)."""
+        return tuple(check for check in self.checks if not (check.passed or check.advisory))
+
+    def warnings(self) -> tuple[CheckResult, ...]:
+        """The advisory checks that did not pass."""
+        return tuple(check for check in self.checks if check.advisory and not check.passed)
 
     def __getitem__(self, name: Check | str) -> CheckResult:
         """The result of the check called ``name``."""
@@ -145,6 +163,7 @@ class StabilityReport:
                     "value": _json_number(check.value),
                     "threshold": _json_number(check.threshold),
                     "margin": _json_number(check.margin),
+                    "advisory": check.advisory,
                     "detail": check.detail,
                 }
                 for check in self.checks
@@ -157,7 +176,7 @@ class StabilityReport:
         rows = [
             (
                 c.name.value,
-                "PASS" if c.passed else "FAIL",
+                "PASS" if c.passed else ("WARN" if c.advisory else "FAIL"),
                 f"{c.value:.6g}",
                 f"{c.threshold:.6g}",
                 f"{c.margin:.6g}",
@@ -449,3 +468,61 @@ def check_design(
         "lipschitz_bound": lipschitz,
     }
     return StabilityReport(checks=checks, parameters=MappingProxyType(parameters))
+
+
+def check_attitude_lag_margin(loop: AxisLoop, *, latency_budget_s: float) -> CheckResult:
+    """The hover axis with the attitude lag is stable and tolerates ``latency_budget_s``.
+
+    See :mod:`l1track.analysis.lag_loop`: the loop of one horizontal axis with the attitude law,
+    rate loop, motors, PID and the discrete L1 law, linearised about hover.
+
+    Args:
+        loop: the axis model (SI).
+        latency_budget_s: extra measurement latency the loop must tolerate, s.
+
+    Returns:
+        Value = delay margin (s; 0 when unstable without latency), threshold = the budget.
+    """
+    a = analyse_axis_loop(loop, latency_budget_s=latency_budget_s)
+    crit = "none up to 1e6" if a.critical_gamma_si is None else f"{a.critical_gamma_si:.4g}"
+    state = "stable" if a.stable else f"UNSTABLE (oscillation {a.oscillation_hz:.3g} Hz)"
+    detail = (
+        f"hover axis with attitude lag {state}, spectral radius {a.spectral_radius:.6g}; "
+        f"delay margin {1e3 * a.delay_margin_s:.0f} ms (Baseline alone "
+        f"{1e3 * a.baseline_delay_margin_s:.0f} ms), must be > {1e3 * latency_budget_s:.0f} ms; "
+        f"Gamma_SI = {loop.gamma_si:.4g}, critical Gamma_SI = {crit}"
+    )
+    return _lower_bound(Check.ATTITUDE_LAG_MARGIN, a.delay_margin_s, latency_budget_s, detail)
+
+
+def wind_force_n(
+    wind_speed_m_s: float, *, linear_drag_n_s_per_m: float, quadratic_drag_n_s2_per_m2: float
+) -> float:
+    """Horizontal drag force of a steady wind on a hovering vehicle, ``a V + c_q V^2``, N.
+
+    Example:
+        >>> round(wind_force_n(10.0, linear_drag_n_s_per_m=0.001, quadratic_drag_n_s2_per_m2=0.029), 3)
+        2.91
+    """
+    v = positive_number("wind_speed_m_s", wind_speed_m_s, allow_zero=True)
+    return linear_drag_n_s_per_m * v + quadratic_drag_n_s2_per_m2 * v * v
+
+
+def check_force_authority(
+    name: Check,
+    authority_n: float,
+    *,
+    wind_force: float,
+    wind_speed_m_s: float,
+    what: str,
+    advisory: bool,
+) -> CheckResult:
+    """``authority_n`` [N] of a force channel covers the force of a stated wind [N]."""
+    detail = (
+        f"{what} = {authority_n:.4g} N, must be >= the drag of a {wind_speed_m_s:g} m/s wind "
+        f"= {wind_force:.4g} N"
+    )
+    margin = authority_n - wind_force
+    return CheckResult(
+        name, bool(margin >= 0), authority_n, wind_force, detail, margin, advisory=advisory
+    )
