@@ -294,6 +294,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
         print(json.dumps(report.to_dict()))
     else:
         print(report.format())
+    if report.warnings():
+        names = ", ".join(c.name.value for c in report.warnings())
+        print(f"l1track check: warning: {names}", file=sys.stderr)
     if not report.passed:
         names = ", ".join(c.name.value for c in report.failed())
         print(f"l1track check: failed: {names}", file=sys.stderr)

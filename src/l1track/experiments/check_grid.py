@@ -45,6 +45,7 @@ __all__ = [
     "GridRow",
     "config_for",
     "heavy_controller",
+    "heavy_wind_flights",
     "heavy_vehicle",
     "limit_cycles",
     "run_grid",

@@ -4,13 +4,23 @@ Scenario 9 of the reliability guide: the margin is measured, not assumed. A hove
 (0, 0, 1) m is pushed by a short force pulse (0.5 N on each axis for 0.2 s from t = 0.5 s,
 a few centimetres of offset) and flown for ``duration_s`` with the fed-back position and
 velocity delayed by a latency L (:attr:`l1track.engine.options.Noise.latency_s`, resolved to
-the 1 ms physics step). The flight *diverges* when it crashes (position error beyond 1 m) or
-goes non-finite, or when the largest position error in its last quarter is at least the
-largest error in its second quarter (the response does not decay: neutral or growing). The
-response is not monotonic in L for the adaptive law (a large limit cycle bounded by the
-projection can look "decaying" by this test), so latencies from ``lo_s`` are first scanned in
-steps of ``scan_step_s`` up to the first that diverges, and that bracket is bisected down to
-``tolerance_s``; the smallest diverging latency found is reported.
+the 1 ms physics step). The flight has *lost its margin* (:func:`diverges`) when any of these
+absolute criteria holds, so that a limit cycle bounded by the projection or the rotor limits
+counts as a loss of margin:
+
+- it crashes (position error beyond 1 m) or goes non-finite;
+- its largest tilt exceeds ``TILT_LIMIT_DEG`` = 20 deg (the push needs about 3 deg);
+- its rotor-limit share (``saturation_fraction``) exceeds ``SATURATION_LIMIT`` = 5 %;
+- it does not decay to the band: the largest position error in the last quarter of the flight
+  exceeds ``DECAY_BAND_M`` = 1 cm (the push displaces the vehicle by a few cm; a decaying
+  response without noise ends below 1 mm), or is at least the largest error of the second
+  quarter (neutral or growing).
+
+The response is not monotonic in L for the adaptive law, so latencies from ``lo_s`` are first
+scanned in steps of ``scan_step_s`` up to the first that loses its margin, and that bracket is
+bisected down to ``tolerance_s``; the smallest such latency found is reported. A loop that
+already loses it at ``lo_s = 0`` has no margin: the result says so (``margin_s = 0``,
+``unstable_without_latency``).
 
 Example:
     >>> from l1track.control.config import ControllerKind
@@ -39,6 +49,9 @@ __all__ = ["DelayMargin", "delay_margin", "diverges"]
 PUSH_START_S = 0.5
 PUSH_LENGTH_S = 0.2
 PUSH_FORCE_N = 0.5
+TILT_LIMIT_DEG = 20.0
+SATURATION_LIMIT = 0.05
+DECAY_BAND_M = 0.01
 
 
 @dataclass(frozen=True)
@@ -51,6 +64,8 @@ class DelayMargin:
         lo_s: largest latency found not to diverge [s].
         hi_s: smallest latency found to diverge [s]; ``hi_s - lo_s <= tolerance_s``.
         flights: number of flights flown.
+        unstable_without_latency: the hover loses its margin already at zero latency (then
+            ``margin_s = lo_s = hi_s = 0``).
     """
 
     kind: ControllerKind
@@ -58,6 +73,7 @@ class DelayMargin:
     lo_s: float
     hi_s: float
     flights: int
+    unstable_without_latency: bool = False
 
 
 def _push() -> Disturbances:
@@ -77,7 +93,7 @@ def diverges(
     vehicle: Vehicle | None = None,
     duration_s: float = 20.0,
 ) -> bool:
-    """True when the pushed hover with measurement latency ``latency_s`` [s] diverges."""
+    """True when the pushed hover with latency ``latency_s`` [s] loses its margin (module doc)."""
     res = simulate(
         Hover(),
         vehicle=vehicle,
@@ -91,12 +107,14 @@ def diverges(
     )
     if res.status.value != "completed":
         return True
+    if res.max_tilt_rad > np.radians(TILT_LIMIT_DEG) or res.saturation_fraction > SATURATION_LIMIT:
+        return True
     t = res.histories.t_s
     err = res.histories.error_norm_m
     quarter = 0.25 * duration_s
     second = err[(t >= quarter) & (t < 2.0 * quarter)]
     last = err[t >= duration_s - quarter]
-    return bool(np.max(last) >= np.max(second))
+    return bool(np.max(last) > DECAY_BAND_M or np.max(last) >= np.max(second))
 
 
 def delay_margin(
@@ -126,7 +144,7 @@ def delay_margin(
         A :class:`DelayMargin`.
 
     Raises:
-        ValueError: when ``lo_s`` diverges or no latency up to ``hi_s`` does (no bracket).
+        ValueError: when ``lo_s > 0`` diverges or no latency up to ``hi_s`` does (no bracket).
     """
     c = Collector()
     c.run(check_in_range, "lo_s", lo_s, 0.0, 1.0)
@@ -138,6 +156,15 @@ def delay_margin(
     ctrl = controller if controller is not None else ControllerConfig(kind=kind)
     flights = 1
     if diverges(lo_s, controller=ctrl, vehicle=vehicle, duration_s=duration_s):
+        if lo_s == 0.0:
+            return DelayMargin(
+                kind=ctrl.kind,
+                margin_s=0.0,
+                lo_s=0.0,
+                hi_s=0.0,
+                flights=1,
+                unstable_without_latency=True,
+            )
         raise ValueError(f"latency lo_s = {lo_s} s already diverges: no bracket")
     lo = lo_s
     hi = lo_s
