@@ -48,6 +48,7 @@ Example:
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, replace
 
@@ -369,14 +370,14 @@ def one_tick_matrix(loop: AxisLoop, latency_steps: int = 0) -> FloatArray:
     else:
         new_l1 = {nm: b.zero() for nm in ("xh0", "xh1", "xh2", "c0", "uad")}
     new_xi = xi + Ts * p_m
-    if derived:
-        lag = loop.lag
-        assert isinstance(lag, DerivedLag)
-        theta_p = lag.control_effectiveness * u / (loop.mass_kg * G)
-        om_c = lag.attitude_gain_rad_s * (theta_p - plant[0])
+    dlag = loop.lag if isinstance(loop.lag, DerivedLag) else None
+    om_c = integ = om_prev = b.zero()
+    dt_r = dt * n_rate
+    if dlag is not None:
+        theta_p = dlag.control_effectiveness * u / (loop.mass_kg * G)
+        om_c = dlag.attitude_gain_rad_s * (theta_p - plant[0])
         integ = st["integ"]
         om_prev = st["om_prev"]
-        dt_r = dt * n_rate
     # ---- physics steps of the period
     y_new: list[FloatArray] | None = None
     capture_phase = n_ctrl - r if latency_steps > 0 else -1
@@ -384,17 +385,17 @@ def one_tick_matrix(loop: AxisLoop, latency_steps: int = 0) -> FloatArray:
         y_new = [plant[i_p].copy(), plant[i_v].copy()]
     tau_cmd = b.zero()
     for j in range(n_ctrl):
-        if derived:
+        if dlag is not None:
             if j % n_rate == 0:
                 e_r = om_c - plant[1]
                 integ = integ + dt_r * e_r
                 alpha = (
-                    lag.rate_kp * e_r
-                    + lag.rate_ki * integ
-                    - lag.rate_kd * (plant[1] - om_prev) / dt_r
+                    dlag.rate_kp * e_r
+                    + dlag.rate_ki * integ
+                    - dlag.rate_kd * (plant[1] - om_prev) / dt_r
                 )
                 om_prev = plant[1].copy()
-                tau_cmd = lag.inertia_kg_m2 * alpha
+                tau_cmd = dlag.inertia_kg_m2 * alpha
             inp = tau_cmd
         elif n_cmd == 0:
             inp = u
@@ -456,7 +457,7 @@ def critical_gamma(
     grid = np.geomspace(gamma_min, gamma_max, points)
     if unstable(float(grid[0])):
         return float(grid[0])
-    for lo, hi in zip(grid[:-1], grid[1:], strict=True):
+    for lo, hi in itertools.pairwise(grid):
         if unstable(float(hi)):
             a, c = math.log(lo), math.log(hi)
             while c - a > 0.005:

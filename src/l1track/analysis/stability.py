@@ -36,11 +36,11 @@ import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike
 
-from l1track.analysis.lag_loop import AxisLoop, analyse_axis_loop
 from l1track.analysis.l1_norm import (  # re-exported: the checks below use them
     drag_lipschitz_bound,
     l1_condition,
 )
+from l1track.analysis.lag_loop import AxisLoop, analyse_axis_loop
 from l1track.control.l1_design import (
     N_AXES,
     FloatArray,
@@ -501,7 +501,8 @@ def wind_force_n(
     """Horizontal drag force of a steady wind on a hovering vehicle, ``a V + c_q V^2``, N.
 
     Example:
-        >>> round(wind_force_n(10.0, linear_drag_n_s_per_m=0.001, quadratic_drag_n_s2_per_m2=0.029), 3)
+        >>> f = wind_force_n(10.0, linear_drag_n_s_per_m=0.001, quadratic_drag_n_s2_per_m2=0.029)
+        >>> round(f, 3)
         2.91
     """
     v = positive_number("wind_speed_m_s", wind_speed_m_s, allow_zero=True)

@@ -29,7 +29,6 @@ from l1track.control.config import (
     AttitudeGains,
     ControllerConfig,
     ControllerKind,
-    L1Params,
     RateLoopGains,
 )
 from l1track.dynamics.disturbances import Disturbances
@@ -45,8 +44,8 @@ __all__ = [
     "GridRow",
     "config_for",
     "heavy_controller",
-    "heavy_wind_flights",
     "heavy_vehicle",
+    "heavy_wind_flights",
     "limit_cycles",
     "run_grid",
 ]
@@ -69,9 +68,7 @@ def config_for(
     v = vehicle if vehicle is not None else default_vehicle()
     c = base if base is not None else ControllerConfig()
     m = c.model_mass_kg if c.model_mass_kg is not None else v.mass_kg
-    l1 = replace(
-        c.l1, adaptation_gain=gamma_si / (m * G) ** 2, filter_cutoff_rad_s=float(omega_f)
-    )
+    l1 = replace(c.l1, adaptation_gain=gamma_si / (m * G) ** 2, filter_cutoff_rad_s=float(omega_f))
     return replace(c, kind=ControllerKind.ADAPTIVE, l1=l1)
 
 
@@ -131,15 +128,23 @@ def run_grid(
     for c in configs:
         specs.append(
             FlightSpec(
-                Hover(), vehicle=v, controller=c, duration_s=duration_s, noise=Noise.mocap(),
+                Hover(),
+                vehicle=v,
+                controller=c,
+                duration_s=duration_s,
+                noise=Noise.mocap(),
                 seed=seed,
             )
         )
         if circle_rad_s is not None:
             specs.append(
                 FlightSpec(
-                    Circle(omega_rad_s=circle_rad_s), vehicle=v, controller=c,
-                    duration_s=duration_s, noise=Noise.mocap(), seed=seed,
+                    Circle(omega_rad_s=circle_rad_s),
+                    vehicle=v,
+                    controller=c,
+                    duration_s=duration_s,
+                    noise=Noise.mocap(),
+                    seed=seed,
                 )
             )
     results = fly_many(specs)

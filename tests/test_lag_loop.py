@@ -1,0 +1,221 @@
+"""The linearised hover axis with the attitude lag (analysis/lag_loop.py) against flight.
+
+Numbers measured on this branch (docs/checks.md): linear critical Gamma_SI 4270 on the default
+1 kg vehicle (flight: hover tilt 9.3 deg at 4000, 21.3 deg at 4500), 3208 on the 2.6 kg vehicle
+(flight: 1.5 deg at 3000, 14 deg and growing at 3500); linear delay margin 226 ms at
+Gamma_SI = 100 and 50 ms at Gamma_n = 20 (flight, delay_margin: 202.5 and 41 ms).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import control
+import numpy as np
+import pytest
+
+from l1track.analysis.design_checks import axis_loop_from_config, check_configuration
+from l1track.analysis.lag_loop import (
+    AxisLoop,
+    DerivedLag,
+    IdentifiedLag,
+    critical_gamma,
+    delay_margin,
+)
+from l1track.analysis.stability import Check
+from l1track.control.config import ControllerConfig, ControllerKind, L1Params
+from l1track.engine.options import Noise
+from l1track.engine.simulate import FlightSpec
+from l1track.experiments.check_grid import (
+    config_for,
+    heavy_controller,
+    heavy_vehicle,
+    heavy_wind_flights,
+    limit_cycles,
+)
+from l1track.experiments.delay_margin import delay_margin as flown_delay_margin
+from l1track.experiments.delay_margin import diverges
+from l1track.experiments.runner import fly_many
+from l1track.trajectories.library import Hover
+from l1track.vehicle.params import default_vehicle
+
+G = 9.81
+ADAPTIVE = ControllerConfig(kind=ControllerKind.ADAPTIVE)
+
+
+def _loop(gamma_si: float) -> AxisLoop:
+    return axis_loop_from_config(default_vehicle(), config_for(gamma_si, 10.0))
+
+
+def test_baseline_alone_has_the_pid_poles_when_the_lag_is_fast() -> None:
+    """With a very fast lag the Baseline axis has the poles of m s^3 + K_D s^2 + K_P s + K_I.
+
+    Compared as z = exp(s Ts); tolerance 5e-3 in z: the remaining lag (1 ms motors, stiff rate
+    loop) and the ZOH of the sampled PID move them by less (measured 2e-3).
+    """
+    from l1track.analysis.lag_loop import one_tick_matrix
+
+    fast = DerivedLag(
+        attitude_gain_rad_s=200.0,
+        rate_kp=400.0,
+        rate_ki=10.0,
+        rate_kd=0.0,
+        inertia_kg_m2=0.0085,
+        motor_time_constant_s=0.001,
+        rate_loop_hz=1000.0,
+    )
+    KP, KI, KD = 0.377 * G, 0.129 * G, 0.202 * G
+    loop = AxisLoop(
+        mass_kg=1.0,
+        K_P=KP,
+        K_I=KI,
+        K_D=KD,
+        gamma_si=100.0,
+        omega_f=10.0,
+        predictor_gain=10.0,
+        lag=fast,
+        adaptive=False,
+    )
+    z = np.linalg.eigvals(one_tick_matrix(loop))
+    for s_pole in np.roots([1.0, KD, KP, KI]):
+        assert np.min(np.abs(z - np.exp(s_pole * 0.01))) < 5e-3
+
+
+def test_identified_lag_equivalent_to_derived_lag_order_of_magnitude() -> None:
+    """An identified second-order model of the default lag gives a similar critical Gamma.
+
+    The fit (16 rad/s, damping 0.54, 29 ms delay: lowfit on the continuous derived model) drops
+    the sampling of the attitude law; a factor 1.5 covers that.
+    """
+    loop = _loop(100.0)
+    ident = replace(
+        loop, lag=IdentifiedLag(natural_frequency_rad_s=16.2, damping_ratio=0.54, delay_s=0.029)
+    )
+    g_d = critical_gamma(loop)
+    g_i = critical_gamma(ident)
+    assert g_d is not None and g_i is not None
+    assert 1 / 1.5 < g_i / g_d < 1.5
+
+
+def test_delay_is_exact_in_the_identified_model() -> None:
+    """A pure input delay of the force lag costs the same as that much measurement latency.
+
+    Both delay the loop by the same time (the attitude is not fed back by this model), so the
+    delay margins differ by the input delay, to the 1 ms resolution (tolerance 2 ms).
+    """
+    base = replace(_loop(100.0), lag=IdentifiedLag(time_constant_s=0.05))
+    delayed = replace(base, lag=IdentifiedLag(time_constant_s=0.05, delay_s=0.04))
+    assert abs(delay_margin(base) - delay_margin(delayed) - 0.04) <= 0.002
+
+
+def test_identified_lag_uses_python_control_realisation() -> None:
+    lag = IdentifiedLag(natural_frequency_rad_s=7.0, damping_ratio=0.5)
+    ss = lag.rational()
+    # DC gain 1, poles at wn (-zeta +- j sqrt(1 - zeta^2)); 1e-9: exact realisation
+    assert abs(float(control.dcgain(ss)) - 1.0) < 1e-9
+    assert np.allclose(np.sort(np.abs(ss.poles())), [7.0, 7.0], atol=1e-9)
+
+
+def test_onset_gamma_agrees_with_flight_within_factor_1p3() -> None:
+    """Flown hovers (mocap noise, 20 s) are clean at crit/1.3 and limit-cycle at 1.3 crit.
+
+    Factor 1.3: flight onset is between 4000 and 4500 on the 1 kg vehicle (linear 4270) and
+    between 3000 and 3500 on the 2.6 kg vehicle (linear 3208); near the onset the cycle grows
+    slowly, so 20 s flights need some distance from it.
+    """
+    v1 = default_vehicle()
+    v2, c2 = heavy_vehicle(), heavy_controller()
+    crit1 = critical_gamma(_loop(100.0))
+    crit2 = critical_gamma(axis_loop_from_config(v2, config_for(100.0, 10.0, vehicle=v2, base=c2)))
+    assert crit1 is not None and crit2 is not None
+    assert 3500 < crit1 < 5000 and 2500 < crit2 < 4000  # the measured onsets (docstring)
+    specs = []
+    for v, c, crit in ((v1, None, crit1), (v2, c2, crit2)):
+        for g in (crit / 1.3, crit * 1.3):
+            specs.append(
+                FlightSpec(
+                    Hover(),
+                    vehicle=v,
+                    controller=config_for(g, 10.0, vehicle=v, base=c),
+                    noise=Noise.mocap(),
+                    duration_s=20.0,
+                )
+            )
+    res = fly_many(specs)
+    cycles = [r.crashed or limit_cycles(r.saturation_fraction, r.max_tilt_rad) for r in res]
+    assert cycles == [False, True, False, True]
+
+
+def test_delay_margin_vs_flight() -> None:
+    """Linear delay margin vs the flown one: clean at 0.7x, lost at 1.2x the linear margin.
+
+    The flight criterion (decay to 1 cm within 20 s) is stricter than marginal stability, so the
+    flown margin is below the linear one (202.5 vs 226 ms at Gamma_SI = 100, 41 vs 50 ms at
+    today's default): 0.7x is inside it, 1.2x outside.
+    """
+    for gamma_si in (100.0, 20.0 * G**2):
+        cfg = config_for(gamma_si, 10.0)
+        lin = delay_margin(axis_loop_from_config(default_vehicle(), cfg))
+        assert not diverges(0.7 * lin, controller=cfg)
+        assert diverges(1.2 * lin, controller=cfg)
+
+
+def test_check_acceptance_1kg() -> None:
+    """Gamma_n = 100 (Gamma_SI 9624) fails naming attitude_lag_margin; Gamma_SI = 100 passes."""
+    v = default_vehicle()
+    bad = check_configuration(v, replace(ADAPTIVE, l1=L1Params.paper()))
+    assert not bad.passed
+    assert [c.name for c in bad.failed()] == [Check.ATTITUDE_LAG_MARGIN]
+    literal = L1Params(
+        adaptation_gain=100.0 / G**2,
+        theta_lower=(-20 / G,) * 3 + (-5 / G,) * 2,
+        theta_upper=(20 / G,) * 3 + (5 / G,) * 2,
+    )
+    assert check_configuration(v, replace(ADAPTIVE, l1=literal)).passed
+    assert check_configuration(v, config_for(100.0, 10.0)).passed
+
+
+def test_check_acceptance_heavy_vehicle_and_wind_flights() -> None:
+    """2.6 kg, slow attitude: today's default fails the lag condition; Gamma_SI = 100 passes and
+    flies a hover and a Circle 1 in 8 m/s wind with rotor-limit share < 5 % (measured 0 %)."""
+    v, c = heavy_vehicle(), heavy_controller()
+    default = check_configuration(v, replace(c, kind=ControllerKind.ADAPTIVE))
+    assert [x.name for x in default.failed()] == [Check.ATTITUDE_LAG_MARGIN]
+    good = config_for(100.0, 10.0, vehicle=v, base=c)
+    assert check_configuration(v, good).passed
+    res = fly_many(list(heavy_wind_flights(good)))
+    for r in res:
+        assert not r.crashed
+        assert r.saturation_fraction < 0.05
+
+
+def test_flown_delay_margin_reports_no_margin_for_gamma_n_100() -> None:
+    m = flown_delay_margin(
+        ControllerKind.ADAPTIVE, controller=replace(ADAPTIVE, l1=L1Params.paper()), duration_s=12.0
+    )
+    assert m.unstable_without_latency and m.margin_s == 0.0
+
+
+def test_force_authority_in_newtons() -> None:
+    """Default 1 kg: integrator 0.129 g x 2 m s = 2.53 N < 2.91 N of a 10 m/s wind (advisory);
+    c0 bound 5 N covers it. 1e-9: arithmetic."""
+    r = check_configuration(default_vehicle(), ADAPTIVE)
+    integ = r[Check.INTEGRATOR_FORCE_AUTHORITY]
+    c0 = r[Check.ADAPTATION_FORCE_AUTHORITY]
+    assert math.isclose(integ.value, 0.129 * G * 2.0, rel_tol=1e-9)
+    assert math.isclose(integ.threshold, 0.001 * 10 + 0.029 * 100, rel_tol=1e-9)
+    assert integ.advisory and not integ.passed and r.passed
+    assert c0.passed and math.isclose(c0.value, 5.0, rel_tol=1e-9)
+    weak = check_configuration(default_vehicle(), ADAPTIVE, wind_speed_m_s=14.0)
+    assert Check.ADAPTATION_FORCE_AUTHORITY in [x.name for x in weak.failed()]
+
+
+@pytest.mark.parametrize("n", [0, 1, 9, 10, 11, 25])
+def test_latency_steps_shape(n: int) -> None:
+    """The state grows by 2 per controller tick of latency (the buffered p, v samples)."""
+    from l1track.analysis.lag_loop import one_tick_matrix
+
+    A = one_tick_matrix(_loop(100.0), n)
+    d = -1 if n == 0 else (n - 1) // 10
+    assert A.shape == (13 + 2 * (d + 1), 13 + 2 * (d + 1))
