@@ -142,7 +142,12 @@ def test_check_passes_for_paper_tuning_and_fails_for_low_cutoff(tmp_path, capsys
     code, out, _ = _run(["check", "--json"], capsys)
     assert code == 0 and json.loads(out)["passed"]
     cfg = tmp_path / "wf.toml"
-    cfg.write_text("[controller.l1]\nfilter_cutoff_rad_s = 0.5\ntheta_upper = [5, 5, 5, 2, 0.6]\n")
+    # the L1-norm condition bounds the plant's drag class (twice the vehicle's drag, capped by the
+    # projection box: docs/decisions.md D13): a draggy vehicle and a low cut-off fail it
+    cfg.write_text(
+        "[vehicle.aero]\nquadratic_drag_n_s2_per_m2 = 0.5\n"
+        "[controller.l1]\nfilter_cutoff_rad_s = 0.5\ntheta_upper = [5, 5, 5, 2, 0.6]\n"
+    )
     code, out, _ = _run(["check", "--config", str(cfg), "--json"], capsys)
     failed = {c["name"] for c in json.loads(out)["checks"] if not c["passed"]}
     assert code == 1 and "l1_norm_condition" in failed

@@ -23,6 +23,7 @@ from l1track.analysis.l1_norm import (
     l1_norm,
 )
 from l1track.analysis.stability import (
+    DESIGN_CHECKS,
     Check,
     StabilityReport,
     UnstableDesignError,
@@ -238,7 +239,7 @@ def test_paper_tuning_passes_every_check() -> None:
     report = _report()
     assert report.passed, report.format()
     assert report.failed() == ()
-    assert [c.name for c in report.checks] == list(Check)
+    assert [c.name for c in report.checks] == list(DESIGN_CHECKS)
     l1 = report[Check.L1_NORM_CONDITION]
     assert 0 < l1.margin < 1
     assert l1.margin == pytest.approx(1.0 - l1.value, abs=1e-15)
@@ -291,7 +292,7 @@ def test_report_serialises_to_strict_json_and_formats_a_table() -> None:
     names = [check["name"] for check in data["checks"] if not check["passed"]]
     assert "a_ref_hurwitz" in names and "filter_below_nyquist" in names
     table = report.format()
-    assert len(table.splitlines()) == len(Check) + 2  # header, one line per check, overall
+    assert len(table.splitlines()) == len(DESIGN_CHECKS) + 2  # header, one line each, overall
     assert "FAIL" in table and "overall: FAIL" in table
 
 

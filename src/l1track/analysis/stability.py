@@ -77,6 +77,19 @@ class Check(StrEnum):
     ADAPTATION_FORCE_AUTHORITY = "adaptation_force_authority"
 
 
+DESIGN_CHECKS = (
+    Check.A_REF_HURWITZ,
+    Check.ATTITUDE_GAIN_PD,
+    Check.PREDICTOR_HURWITZ,
+    Check.LYAPUNOV_P_PD,
+    Check.DISCRETE_PREDICTOR_STABLE,
+    Check.DISCRETE_BASELINE_STABLE,
+    Check.FILTER_BELOW_NYQUIST,
+    Check.L1_NORM_CONDITION,
+)
+"""The checks :func:`check_design` runs, in order (the others need the vehicle)."""
+
+
 @dataclass(frozen=True)
 class CheckResult:
     """Outcome of one stability condition.
