@@ -219,3 +219,27 @@ def test_latency_steps_shape(n: int) -> None:
     A = one_tick_matrix(_loop(100.0), n)
     d = -1 if n == 0 else (n - 1) // 10
     assert A.shape == (13 + 2 * (d + 1), 13 + 2 * (d + 1))
+
+
+def _agrees(rows: list) -> None:
+    for r in rows:
+        cycles = r.hover_cycles or r.circle_cycles
+        # the acceptance: no configuration that passes check limit-cycles ...
+        assert not (r.check_passed and cycles), r
+        # ... and on this grid none that fails flies cleanly (the lag condition is tight)
+        assert r.check_passed or cycles, r
+
+
+def test_check_agrees_with_flight_on_a_reduced_grid() -> None:
+    """Reduced version of the docs/checks.md grid (6 of 35 points)."""
+    from l1track.experiments.check_grid import run_grid
+
+    _agrees(run_grid((100.0, 3000.0, 1.0e4), (5.0, 20.0)))
+
+
+@pytest.mark.slow
+def test_check_agrees_with_flight_on_the_full_grid() -> None:
+    """The 35-point grid of docs/checks.md (about 30 s)."""
+    from l1track.experiments.check_grid import run_grid
+
+    _agrees(run_grid())

@@ -43,6 +43,7 @@ __all__ = [
     "OMEGAS_F",
     "GridRow",
     "config_for",
+    "format_table",
     "heavy_controller",
     "heavy_vehicle",
     "heavy_wind_flights",
@@ -224,3 +225,21 @@ def heavy_wind_flights(
         FlightSpec(Hover(), disturbances=wind, **kw),  # type: ignore[arg-type]
         FlightSpec(Circle(omega_rad_s=1.0), disturbances=wind, **kw),  # type: ignore[arg-type]
     )
+
+
+def format_table(rows: Sequence[GridRow]) -> str:
+    """Markdown table of :func:`run_grid` rows (verdict, margin, hover and circle metrics)."""
+    lines = [
+        "| Gamma_SI | omega_f [rad/s] | check | delay margin [ms] | hover rotor-limit [%] "
+        "| hover max tilt [deg] | circle rotor-limit [%] | circle RMSE [m] | flight |",
+        "|---:|---:|:---|---:|---:|---:|---:|---:|:---|",
+    ]
+    for r in rows:
+        verdict = "PASS" if r.check_passed else "FAIL " + ", ".join(r.failed)
+        flight = "limit cycle" if (r.hover_cycles or r.circle_cycles) else "clean"
+        lines.append(
+            f"| {r.gamma_si:g} | {r.omega_f:g} | {verdict} | {1e3 * r.delay_margin_s:.0f} "
+            f"| {100 * r.hover_saturation:.1f} | {r.hover_max_tilt_deg:.1f} "
+            f"| {100 * r.circle_saturation:.1f} | {r.circle_rmse_m:.3f} | {flight} |"
+        )
+    return "\n".join(lines)
