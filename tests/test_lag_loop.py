@@ -136,6 +136,7 @@ def test_onset_gamma_agrees_with_flight_within_factor_1p3() -> None:
             specs.append(
                 FlightSpec(
                     Hover(),
+                    unsafe=True,  # a study of where the loop goes unstable
                     vehicle=v,
                     controller=config_for(g, 10.0, vehicle=v, base=c),
                     noise=Noise.mocap(),

@@ -22,6 +22,7 @@ from l1track.validation import Collector, check_in_range, check_positive, check_
 from l1track.vehicle.params import GRAVITY_M_S2 as G
 
 __all__ = [
+    "AdaptationUnits",
     "AttitudeGains",
     "BaselineGains",
     "ControllerConfig",
@@ -52,6 +53,22 @@ class GainUnits(enum.Enum):
 
     WEIGHT_NORMALISED = "weight_normalised"
     SI = "si"
+
+
+class AdaptationUnits(enum.Enum):
+    """How the adaptation gain Gamma is read (``docs/decisions.md`` D3).
+
+    ``SI``: theta in N, N s/m, N s^2/m^2 with B_e = [0; 0; I/m], as (27)-(28) are printed.
+    ``MASS_NORMALISED``: the law written in acceleration units (theta / m, B_e = [0; 0; I]),
+    Gamma_SI = m^2 Gamma: the estimate then converges equally fast on any mass, as the
+    weight-normalised PID gains do. Equal to SI on the paper's 1 kg vehicle.
+    ``WEIGHT_NORMALISED``: theta per unit weight, Gamma_SI = (m g)^2 Gamma (the library's
+    reading before D3 was rewritten: g^2 = 96 times the literal value on any vehicle).
+    """
+
+    SI = "si"
+    MASS_NORMALISED = "mass_normalised"
+    WEIGHT_NORMALISED = "weight_normalised"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -141,17 +158,16 @@ class L1Params:
 
     Attributes:
         adaptation_gain: Gamma_theta, scalar or 5 values, in ``adaptation_gain_units``
-            (default 100 SI, the paper's value read literally: docs/decisions.md D3).
-        adaptation_gain_units: ``SI``: theta in N, N s/m, N s^2/m^2 and B_e = [0; 0; I/m], as
-            the paper writes (27)-(28); ``WEIGHT_NORMALISED``: Gamma_SI = (m g)^2 Gamma, the
-            library's earlier reading (``L1Params.weight_normalised``).
+            (default 100 mass-normalised: the paper's 100 read literally on its 1 kg vehicle,
+            scaled by m^2 elsewhere; docs/decisions.md D3).
+        adaptation_gain_units: an :class:`AdaptationUnits`.
         filter_cutoff_rad_s: omega_f of (29) [rad/s] (paper: 10).
         predictor_gain: the paper's L (state-predictor injection), L = k I9 [1/s] (paper: 10).
         lyapunov_weight: Q = q I9 of the Lyapunov equation [-] (paper: 1).
         theta_lower, theta_upper: projection bounds per component in ``bounds_units``:
             ``WEIGHT_NORMALISED`` (default), per unit weight m g (c0 [m g], c_l [m g s/m], c_q
             [m g s^2/m^2]), so one tuning fits vehicles of any mass; ``SI``: N, N s/m,
-            N s^2/m^2. The defaults are 5 N, 1.96 N s/m, 0.98 N s^2/m^2 on the 1 kg vehicle.
+            N s^2/m^2. The defaults are 5.9 N, 1.96 N s/m, 0.98 N s^2/m^2 on the 1 kg vehicle.
             theta-hat itself is logged in SI.
         bounds_units: units of the projection bounds.
         limit_aware: when the tilt or collective-thrust limit changes the demanded force, the
@@ -166,25 +182,26 @@ class L1Params:
 
     # A scalar is accepted and stored as five equal gains (docs/decisions.md D3).
     adaptation_gain: float | tuple[float, float, float, float, float] = (100.0,) * 5
-    adaptation_gain_units: GainUnits = GainUnits.SI
+    adaptation_gain_units: AdaptationUnits = AdaptationUnits.MASS_NORMALISED
     filter_cutoff_rad_s: float = 10.0
     predictor_gain: float = 10.0
     lyapunov_weight: float = 1.0
     # c_l, c_q may be negative: the position loop also sees the attitude-lag force, which
     # pushes along the velocity (paper-notes 1b); see docs/reproduction.md.
-    # per unit weight: 5 N, 1.96 N s/m, 0.98 N s^2/m^2 on the 1 kg vehicle (D3: the c_l, c_q
-    # bounds of 1 and 0.2 pinned theta-hat on Eight 2, where Adaptive then lost to Baseline)
+    # per unit weight: 5.9 N, 1.96 N s/m, 0.98 N s^2/m^2 on the 1 kg vehicle. c0: 0.6 m g holds
+    # a 10 m/s wind on the default vehicle and the Hummingbird (D11); c_l, c_q: the bounds of
+    # 1 and 0.2 pinned theta-hat on Eight 2, where Adaptive then lost to Baseline (D3)
     theta_lower: tuple[float, float, float, float, float] = (
-        -5.0 / G,
-        -5.0 / G,
-        -5.0 / G,
+        -0.6,
+        -0.6,
+        -0.6,
         -0.2,
         -0.1,
     )
     theta_upper: tuple[float, float, float, float, float] = (
-        5.0 / G,
-        5.0 / G,
-        5.0 / G,
+        0.6,
+        0.6,
+        0.6,
         0.2,
         0.1,
     )
@@ -207,7 +224,9 @@ class L1Params:
         bounds and the paper's plain predictor (no limit awareness) are used. This is the
         library default (docs/decisions.md D3).
         """
-        return cls(adaptation_gain=100.0, adaptation_gain_units=GainUnits.SI, limit_aware=False)
+        return cls(
+            adaptation_gain=100.0, adaptation_gain_units=AdaptationUnits.SI, limit_aware=False
+        )
 
     @classmethod
     def weight_normalised(cls, gamma: float = 20.0) -> L1Params:
@@ -216,7 +235,7 @@ class L1Params:
         ``L1Params.weight_normalised(20)`` was the library's default before D3 was rewritten
         (Gamma_SI = 1,925 on the 1 kg vehicle); ``weight_normalised(100)`` limit-cycles.
         """
-        return cls(adaptation_gain=gamma, adaptation_gain_units=GainUnits.WEIGHT_NORMALISED)
+        return cls(adaptation_gain=gamma, adaptation_gain_units=AdaptationUnits.WEIGHT_NORMALISED)
 
     def __post_init__(self) -> None:
         c = Collector()
@@ -224,13 +243,13 @@ class L1Params:
         if isinstance(ag, int | float) and not isinstance(ag, bool):
             object.__setattr__(self, "adaptation_gain", (float(ag),) * 5)
         c.run(check_vector, "l1.adaptation_gain", self.adaptation_gain, 5, positive=True)
-        for name in ("adaptation_gain_units", "bounds_units"):
-            if not isinstance(getattr(self, name), GainUnits):
-                c.add(
-                    f"l1.{name}",
-                    getattr(self, name),
-                    f"must be one of {[u.value for u in GainUnits]}",
-                )
+        for name, enum_type in (
+            ("adaptation_gain_units", AdaptationUnits),
+            ("bounds_units", GainUnits),
+        ):
+            if not isinstance(getattr(self, name), enum_type):
+                allowed = f"must be one of {[u.value for u in enum_type]}"
+                c.add(f"l1.{name}", getattr(self, name), allowed)
         if not isinstance(self.limit_aware, bool):
             c.add("l1.limit_aware", self.limit_aware, "must be true or false")
         c.run(check_positive, "l1.filter_cutoff_rad_s", self.filter_cutoff_rad_s)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from l1track.control.config import ControllerConfig, ControllerKind, GainUnits
+from l1track.control.config import AdaptationUnits, ControllerConfig, ControllerKind, GainUnits
 from l1track.control.l1_design import discretize_predictor, lyapunov_P, reference_model
 from l1track.control.step import (
     CONTROLLER,
@@ -183,8 +183,10 @@ def resolve_controller(
     KP, KI, KD = config.baseline.si(m)
     l1 = config.l1
     gamma = _vec(l1.adaptation_gain)
-    if l1.adaptation_gain_units is GainUnits.WEIGHT_NORMALISED:
+    if l1.adaptation_gain_units is AdaptationUnits.WEIGHT_NORMALISED:
         gamma = gamma * (m * g) ** 2
+    elif l1.adaptation_gain_units is AdaptationUnits.MASS_NORMALISED:
+        gamma = gamma * m**2
     bound_scale = m * g if l1.bounds_units is GainUnits.WEIGHT_NORMALISED else 1.0
     lo = bound_scale * _vec(l1.theta_lower)
     hi = bound_scale * _vec(l1.theta_upper)

@@ -26,10 +26,10 @@ from dataclasses import dataclass, replace
 from l1track.analysis.design_checks import check_configuration
 from l1track.analysis.stability import Check
 from l1track.control.config import (
+    AdaptationUnits,
     AttitudeGains,
     ControllerConfig,
     ControllerKind,
-    GainUnits,
     RateLoopGains,
 )
 from l1track.dynamics.disturbances import Disturbances
@@ -72,7 +72,7 @@ def config_for(
     l1 = replace(
         c.l1,
         adaptation_gain=float(gamma_si),
-        adaptation_gain_units=GainUnits.SI,
+        adaptation_gain_units=AdaptationUnits.SI,
         filter_cutoff_rad_s=float(omega_f),
     )
     return replace(c, kind=ControllerKind.ADAPTIVE, l1=l1)
@@ -135,6 +135,7 @@ def run_grid(
         specs.append(
             FlightSpec(
                 Hover(),
+                unsafe=True,  # a study of where the loop goes unstable
                 vehicle=v,
                 controller=c,
                 duration_s=duration_s,
@@ -146,6 +147,7 @@ def run_grid(
             specs.append(
                 FlightSpec(
                     Circle(omega_rad_s=circle_rad_s),
+                    unsafe=True,  # a study of where the loop goes unstable
                     vehicle=v,
                     controller=c,
                     duration_s=duration_s,

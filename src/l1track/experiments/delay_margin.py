@@ -96,6 +96,7 @@ def diverges(
     """True when the pushed hover with latency ``latency_s`` [s] loses its margin (module doc)."""
     res = simulate(
         Hover(),
+        unsafe=True,  # margins are measured past the point of failure
         vehicle=vehicle,
         controller=controller,
         duration_s=duration_s,

@@ -297,6 +297,7 @@ def hover_gain_scan(
     specs = [
         FlightSpec(
             Hover(),
+            unsafe=True,  # the scan crosses the limit-cycle onset on purpose
             vehicle=vehicle,
             controller=ControllerConfig(
                 kind=ControllerKind.ADAPTIVE, l1=replace(L1Params(), adaptation_gain=float(g))
