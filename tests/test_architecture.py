@@ -18,6 +18,7 @@ LAYER = {
     "engine": 3,
     "analysis": 4,
     "experiments": 4,
+    "logs": 4,
     "io": 5,
     "plotting": 5,
     "cli": 6,

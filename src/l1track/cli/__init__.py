@@ -429,10 +429,17 @@ def _add_identify(sub: Any) -> None:
     p.add_argument("--config", metavar="TOML", help="configuration file (vehicle, gains)")
     p.add_argument("--vehicle", default=None, choices=_preset_names(), help="vehicle preset")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--log", metavar="FILE", help="identify a vehicle from a flight log instead")
+    p.add_argument("--segment", metavar="T0:T1", help="with --log: log time window [s]")
+    p.add_argument("--mass", type=float, metavar="KG", help="with --log: vehicle mass [kg]")
     p.set_defaults(func=_cmd_identify)
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
+    if args.log:
+        from l1track.cli.logs import cmd_identify_log
+
+        return cmd_identify_log(args)
     from l1track.experiments.identify import identify_drag
 
     if not (0 <= args.seed < 2**32):

@@ -1,0 +1,194 @@
+"""Attitude response per axis from a log (setpoint tilt -> tilt), the low-order model of ``tune``.
+
+``tune`` (``experiments/tuning.py``) identifies a first-order-plus-delay model
+``K exp(-T s) / (tau s + 1)`` of the attitude loop by flying the simulated vehicle; here the
+same structure (``analysis/lowfit.py:fit_low_order``) is fitted to the logged roll and pitch
+setpoints (``vehicle_attitude_setpoint``) and the logged attitude, per axis, on the longest
+airborne run of the segment resampled uniformly at the slower of the two topics' rates.
+
+Held out: the model is fitted on the first 70 % of the run, then simulated over the whole run
+with those parameters; its R^2 on the last 30 % is the held-out quality (reference model: the
+attitude equals its setpoint, ``y = u``).
+
+An axis is refused, with the reason, when its setpoint RMS is below 1 degree (no excitation),
+when the fitted tau + T is shorter than two samples (the sample rate cannot resolve it), when a
+parameter ends on a bound of the search, or when the held-out R^2 is below 0.5.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from l1track.analysis.lowfit import LowOrderFit, ModelStructure, fit_low_order, simulate_low_order
+from l1track.logs.estimate import Refusal
+from l1track.logs.flightlog import FlightLog
+from l1track.logs.linfit import FitQuality, r_squared
+from l1track.logs.phases import MIN_TILT_EXCITATION_RAD, flight_phases
+
+__all__ = ["AttitudeAxisFit", "fit_attitude"]
+
+FloatArray = NDArray[np.float64]
+MIN_HELD_OUT_R2 = 0.5
+
+
+@dataclass(frozen=True, kw_only=True)
+class AttitudeAxisFit:
+    """One axis: the fit and its held-out quality, or the refusal.
+
+    Attributes:
+        axis: ``"roll"`` or ``"pitch"`` (about body x / y, FLU).
+        fit: the first-order-plus-delay model (None when refused before fitting).
+        quality: held-out quality (None when not fitted).
+        refusal: why the axis is not identified (None when it is).
+        setpoint_rms_rad: excitation, RMS of the setpoint about its mean [rad].
+        rate_hz: sample rate used [Hz].
+    """
+
+    axis: str
+    fit: LowOrderFit | None
+    quality: FitQuality | None
+    refusal: Refusal | None
+    setpoint_rms_rad: float
+    rate_hz: float
+
+    @property
+    def identified(self) -> bool:
+        """True when the axis has an accepted model."""
+        return self.refusal is None and self.fit is not None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        return {
+            "axis": self.axis,
+            "identified": self.identified,
+            "model": None if self.fit is None else self.fit.to_dict(),
+            "quality": None if self.quality is None else self.quality.to_dict(),
+            "refusal": None if self.refusal is None else self.refusal.to_dict(),
+            "setpoint_rms_deg": float(np.rad2deg(self.setpoint_rms_rad)),
+            "rate_hz": self.rate_hz,
+        }
+
+
+def _longest_run(t: FloatArray, keep: NDArray[np.bool_]) -> tuple[int, int]:
+    best, start = (0, 0), None
+    for i, k in enumerate(np.append(keep, False)):
+        if k and start is None:
+            start = i
+        elif not k and start is not None:
+            if i - start > best[1] - best[0]:
+                best = (start, i)
+            start = None
+    return best
+
+
+def fit_attitude(
+    log: FlightLog, segment: tuple[float, float] | None = None
+) -> list[AttitudeAxisFit]:
+    """Fit roll and pitch (setpoint -> attitude) of ``log``; refusals carry their reason.
+
+    Returns:
+        Two :class:`AttitudeAxisFit` (roll, pitch); both refused when the log has no
+        attitude setpoint or no airborne run of at least 40 samples.
+    """
+    names = ("roll", "pitch")
+    if log.quat_wb is None or log.quat_sp_wb is None:
+        r = Refusal(name="attitude model", reason="the log has no attitude setpoint")
+        return [
+            AttitudeAxisFit(
+                axis=a, fit=None, quality=None, refusal=r, setpoint_rms_rad=0.0, rate_hz=0.0
+            )
+            for a in names
+        ]
+    rate = min(log.quat_wb.rate_hz, log.quat_sp_wb.rate_hz)
+    t_lo = max(log.quat_wb.t_s[0], log.quat_sp_wb.t_s[0])
+    t_hi = min(log.quat_wb.t_s[-1], log.quat_sp_wb.t_s[-1])
+    if segment is not None:
+        t_lo, t_hi = max(t_lo, segment[0]), min(t_hi, segment[1])
+    t = np.arange(t_lo, t_hi, 1.0 / rate) if rate > 0 and t_hi > t_lo else np.zeros(0)
+    keep = np.zeros(t.size, dtype=bool)
+    for a, b in flight_phases(log).airborne:
+        keep |= (t >= a) & (t <= b)
+    i0, i1 = _longest_run(t, keep)
+    if i1 - i0 < 40:
+        r = Refusal(
+            name="attitude model",
+            reason=f"longest airborne run has {i1 - i0} samples at {rate:.0f} Hz (needs 40)",
+        )
+        return [
+            AttitudeAxisFit(
+                axis=a, fit=None, quality=None, refusal=r, setpoint_rms_rad=0.0, rate_hz=rate
+            )
+            for a in names
+        ]
+    t = t[i0:i1]
+
+    def angles(q: FloatArray) -> FloatArray:
+        q = q / np.linalg.norm(q, axis=1, keepdims=True)
+        eul = Rotation.from_quat(q).as_euler("ZYX")
+        return np.stack([eul[:, 2], eul[:, 1]], axis=1)  # roll, pitch
+
+    sp = angles(log.quat_sp_wb.at(t))
+    att = angles(log.quat_wb.at(t))
+    dt = 1.0 / rate
+    k = int(0.7 * t.size)
+    out = []
+    for j, axis in enumerate(names):
+        u, y = sp[:, j], att[:, j]
+        rms = float(np.std(u))
+        refusal = None
+        fit = None
+        quality = None
+        if rms < MIN_TILT_EXCITATION_RAD:
+            refusal = Refusal(
+                name=f"attitude {axis}",
+                reason=f"setpoint RMS {np.rad2deg(rms):.2f} deg (needs >= "
+                f"{np.rad2deg(MIN_TILT_EXCITATION_RAD):.0f} deg): too little excitation",
+            )
+        else:
+            fit = fit_low_order(
+                t[:k], u[:k], y[:k], structure=ModelStructure.FIRST_ORDER, with_delay=True
+            )
+            sim = simulate_low_order(t, u, fit, y0=float(y[0]))
+            quality = FitQuality(
+                r2_train=r_squared(y[:k], sim[:k]),
+                r2_test=r_squared(y[k:], sim[k:]),
+                rms_train=float(np.sqrt(np.mean((y[:k] - sim[:k]) ** 2))),
+                rms_test=float(np.sqrt(np.mean((y[k:] - sim[k:]) ** 2))),
+                rms_reference_test=float(np.sqrt(np.mean((y[k:] - u[k:]) ** 2))),
+                n_train=k,
+                n_test=int(t.size - k),
+                held_out_s=((float(t[k]), float(t[-1])),),
+            )
+            tau = fit.time_constant_s or 0.0
+            if tau + fit.delay_s < 2.0 * dt:
+                refusal = Refusal(
+                    name=f"attitude {axis}",
+                    reason=f"fitted tau + delay = {1000 * (tau + fit.delay_s):.0f} ms is shorter "
+                    f"than 2 samples at {rate:.0f} Hz: the rate cannot resolve the response",
+                )
+            elif fit.parameters_at_bounds:
+                refusal = Refusal(
+                    name=f"attitude {axis}",
+                    reason=f"{', '.join(fit.parameters_at_bounds)} ended on a search bound",
+                )
+            elif quality.r2_test < MIN_HELD_OUT_R2:
+                refusal = Refusal(
+                    name=f"attitude {axis}",
+                    reason=f"held-out R^2 {quality.r2_test:.2f} (needs >= {MIN_HELD_OUT_R2})",
+                )
+        out.append(
+            AttitudeAxisFit(
+                axis=axis,
+                fit=fit,
+                quality=quality,
+                refusal=refusal,
+                setpoint_rms_rad=rms,
+                rate_hz=rate,
+            )
+        )
+    return out
