@@ -1,4 +1,4 @@
-"""``l1track log inspect FILE``: what a PX4 ULog or ETH-style CSV flight log holds.
+"""``l1track log inspect FILE`` (what a PX4 ULog or ETH CSV holds) and ``log replay FILE``.
 
 Also ``identify --log`` (called from :func:`l1track.cli._cmd_identify`): a vehicle file from a
 log (docs/logs.md).
@@ -15,13 +15,21 @@ __all__ = ["cmd_identify_log", "register"]
 
 def register(sub: Any) -> None:
     """Add ``l1track log`` and its subcommands."""
-    p = sub.add_parser("log", help="flight logs (PX4 ULog, ETH CSV): inspect")
+    p = sub.add_parser("log", help="flight logs (PX4 ULog, ETH CSV): inspect, replay")
     logsub = p.add_subparsers(dest="log_command", required=True, parser_class=type(p))
     q = logsub.add_parser("inspect", help="duration, topics, phases, supported identifications")
     q.add_argument("file", metavar="FILE", help="a .ulg or .csv flight log")
     q.add_argument("--all-topics", action="store_true", help="list every topic")
     q.add_argument("--json", action="store_true", help="print one JSON object")
     q.set_defaults(func=_cmd_inspect)
+    r = logsub.add_parser(
+        "replay", help="fly the log's setpoints (or path) with Baseline and Adaptive"
+    )
+    r.add_argument("file", metavar="FILE", help="a .ulg or .csv flight log")
+    r.add_argument("--config", metavar="TOML", help="vehicle/controller (identify --log --out)")
+    r.add_argument("--segment", metavar="T0:T1", help="log time window [s]")
+    r.add_argument("--json", action="store_true", help="print one JSON object")
+    r.set_defaults(func=_cmd_replay)
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
@@ -33,6 +41,19 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         print(json.dumps(summary.to_dict()))
     else:
         print(summary.format(all_topics=args.all_topics))
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from l1track.io.config import RunConfig, load_config
+    from l1track.logs.reader import load_log
+    from l1track.logs.replay import replay_log
+    from l1track.logs.segment import parse_segment
+
+    cfg = load_config(args.config) if args.config else RunConfig()
+    segment = parse_segment(args.segment) if args.segment else None
+    res = replay_log(load_log(args.file), cfg.vehicle, segment=segment, controller=cfg.controller)
+    print(json.dumps(res.to_dict()) if args.json else "\n".join(res.lines()))
     return 0
 
 

@@ -4,15 +4,19 @@
 ``K exp(-T s) / (tau s + 1)`` of the attitude loop by flying the simulated vehicle; here the
 same structure (``analysis/lowfit.py:fit_low_order``) is fitted to the logged roll and pitch
 setpoints (``vehicle_attitude_setpoint``) and the logged attitude, per axis, on the longest
-airborne run of the segment resampled uniformly at the slower of the two topics' rates.
+airborne run of the segment resampled uniformly at the slower of the two topics' rates. Roll
+and pitch are the tilts of the thrust axis in the heading frame (:func:`tilt_angles`).
 
 Held out: the model is fitted on the first 70 % of the run, then simulated over the whole run
 with those parameters; its R^2 on the last 30 % is the held-out quality (reference model: the
 attitude equals its setpoint, ``y = u``).
 
 An axis is refused, with the reason, when its setpoint RMS is below 1 degree (no excitation),
-when the fitted tau + T is shorter than two samples (the sample rate cannot resolve it), when a
-parameter ends on a bound of the search, or when the held-out R^2 is below 0.5.
+when the fitted tau + T is shorter than two samples (the sample rate cannot resolve it), or when
+the held-out R^2 is below 0.5. A tau or T that ends on its bound is not a refusal: a lag and a
+delay of similar size fit such a record equally well (the same holds for ``tune``'s own fit,
+tau = 1 ms and T = 97 ms on the default vehicle); their sum ``effective_lag_s`` is what the
+record determines, and :attr:`AttitudeAxisFit.note` says so.
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ from l1track.logs.flightlog import FlightLog
 from l1track.logs.linfit import FitQuality, r_squared
 from l1track.logs.phases import MIN_TILT_EXCITATION_RAD, flight_phases
 
-__all__ = ["AttitudeAxisFit", "fit_attitude"]
+__all__ = ["AttitudeAxisFit", "fit_attitude", "tilt_angles"]
 
 FloatArray = NDArray[np.float64]
 MIN_HELD_OUT_R2 = 0.5
@@ -57,6 +61,23 @@ class AttitudeAxisFit:
     rate_hz: float
 
     @property
+    def effective_lag_s(self) -> float | None:
+        """tau + T [s], the lag the record determines (None when not fitted)."""
+        if self.fit is None:
+            return None
+        return float((self.fit.time_constant_s or 0.0) + self.fit.delay_s)
+
+    @property
+    def note(self) -> str:
+        """Which parameters ended on a bound, and what that means ('' if none)."""
+        if self.fit is None or not self.fit.parameters_at_bounds:
+            return ""
+        return (
+            f"{', '.join(self.fit.parameters_at_bounds)} on a search bound: lag and delay are "
+            f"not separable here, their sum {1000 * (self.effective_lag_s or 0.0):.0f} ms is"
+        )
+
+    @property
     def identified(self) -> bool:
         """True when the axis has an accepted model."""
         return self.refusal is None and self.fit is not None
@@ -69,9 +90,25 @@ class AttitudeAxisFit:
             "model": None if self.fit is None else self.fit.to_dict(),
             "quality": None if self.quality is None else self.quality.to_dict(),
             "refusal": None if self.refusal is None else self.refusal.to_dict(),
+            "effective_lag_s": self.effective_lag_s,
+            "note": self.note,
             "setpoint_rms_deg": float(np.rad2deg(self.setpoint_rms_rad)),
             "rate_hz": self.rate_hz,
         }
+
+
+def tilt_angles(quat_wb: FloatArray, yaw_rad: FloatArray) -> FloatArray:
+    """Roll and pitch as tilts of the thrust axis in the heading frame of ``yaw_rad``, (N, 2) [rad].
+
+    ``roll = asin(-b3 . h_left)``, ``pitch = asin(b3 . h_forward)`` with ``h`` the level axes
+    at the vehicle's heading: the Euler roll and pitch for small tilts, without their coupling
+    through yaw at large ones. Setpoint and attitude use the same (the vehicle's) heading.
+    """
+    b3 = Rotation.from_quat(quat_wb).as_matrix()[:, :, 2]
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    roll = np.arcsin(np.clip(-(-s * b3[:, 0] + c * b3[:, 1]), -1.0, 1.0))
+    pitch = np.arcsin(np.clip(c * b3[:, 0] + s * b3[:, 1], -1.0, 1.0))
+    return np.stack([roll, pitch], axis=1)
 
 
 def _longest_run(t: FloatArray, keep: NDArray[np.bool_]) -> tuple[int, int]:
@@ -127,13 +164,13 @@ def fit_attitude(
         ]
     t = t[i0:i1]
 
-    def angles(q: FloatArray) -> FloatArray:
-        q = q / np.linalg.norm(q, axis=1, keepdims=True)
-        eul = Rotation.from_quat(q).as_euler("ZYX")
-        return np.stack([eul[:, 2], eul[:, 1]], axis=1)  # roll, pitch
+    def unit(q: FloatArray) -> FloatArray:
+        return q / np.linalg.norm(q, axis=1, keepdims=True)
 
-    sp = angles(log.quat_sp_wb.at(t))
-    att = angles(log.quat_wb.at(t))
+    q_att = unit(log.quat_wb.at(t))
+    yaw = Rotation.from_quat(q_att).as_euler("ZYX")[:, 0]
+    sp = tilt_angles(unit(log.quat_sp_wb.at(t)), yaw)
+    att = tilt_angles(q_att, yaw)
     dt = 1.0 / rate
     k = int(0.7 * t.size)
     out = []
@@ -170,11 +207,6 @@ def fit_attitude(
                     name=f"attitude {axis}",
                     reason=f"fitted tau + delay = {1000 * (tau + fit.delay_s):.0f} ms is shorter "
                     f"than 2 samples at {rate:.0f} Hz: the rate cannot resolve the response",
-                )
-            elif fit.parameters_at_bounds:
-                refusal = Refusal(
-                    name=f"attitude {axis}",
-                    reason=f"{', '.join(fit.parameters_at_bounds)} ended on a search bound",
                 )
             elif quality.r2_test < MIN_HELD_OUT_R2:
                 refusal = Refusal(

@@ -94,13 +94,17 @@ class LogIdentification:
             if a.identified and a.fit is not None and a.quality is not None:
                 out.append(
                     f"attitude {a.axis}: tau = {a.fit.time_constant_s:.3f} s, delay "
-                    f"{a.fit.delay_s:.3f} s, gain {a.fit.gain:.3f}; {a.quality.statement('rad')}"
+                    f"{a.fit.delay_s:.3f} s, gain {a.fit.gain:.3f} (tau + delay "
+                    f"{a.effective_lag_s:.3f} s); {a.quality.statement('rad')}"
                 )
+                if a.note:
+                    out.append(f"  {a.note}")
         if self.simulated_attitude is not None:
             s = self.simulated_attitude
             out.append(
                 f"simulated attitude loop of this vehicle (tune's fit): tau = "
-                f"{s['time_constant_s']:.3f} s, delay {s['delay_s']:.3f} s, gain {s['gain']:.3f}"
+                f"{s['time_constant_s']:.3f} s, delay {s['delay_s']:.3f} s, gain {s['gain']:.3f} "
+                f"(tau + delay {s['time_constant_s'] + s['delay_s']:.3f} s)"
             )
         out += [r.text() for r in self.refusals]
         return out

@@ -135,7 +135,7 @@ def supported(log: FlightLog, phases: FlightPhases | None = None) -> list[Suppor
             )
         else:
             eul = Rotation.from_quat(sp.values[m]).as_euler("ZYX")
-            rms = np.std(eul[:, 1:], axis=0)
+            rms = np.std(eul[:, 1:], axis=0)  # pitch, roll: small-angle excitation measure
             ok = bool(np.max(rms) >= MIN_TILT_EXCITATION_RAD)
             out.append(
                 Support(
