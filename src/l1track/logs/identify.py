@@ -41,6 +41,7 @@ class LogIdentification:
         forces: thrust and drag fits; attitude: roll and pitch fits.
         refusals: every parameter not identified, with the reason.
         vehicle: the identified vehicle.
+        px4_hover_thrust: PX4's hover_thrust_estimate over the segment (None if not logged).
         simulated_attitude: ``tune``'s first-order fit of the identified vehicle's simulated
             attitude loop (tau, delay, gain), when an axis was identified from the log.
     """
@@ -54,6 +55,7 @@ class LogIdentification:
     refusals: tuple[Refusal, ...]
     vehicle: Vehicle
     simulated_attitude: dict[str, float] | None
+    px4_hover_thrust: float | None = None
 
     def lines(self) -> list[str]:
         """Human-readable summary, one finding a line."""
@@ -83,6 +85,13 @@ class LogIdentification:
             if th.motor_time_constant_s is not None:
                 out.append(f"  motor lag {1000 * th.motor_time_constant_s:.0f} ms")
             out.append(f"  vertical specific force: {th.quality.statement('m/s^2')}")
+        elif self.px4_hover_thrust is not None:
+            out.append(
+                f"thrust: PX4's own hover thrust estimate is {self.px4_hover_thrust:.3f} "
+                "(normalised collective thrust; not a thrust curve)"
+            )
+        if f.thrust is None and f.drag is None and not any(a.identified for a in self.attitude):
+            out.append("nothing identified: the vehicle written is the base vehicle")
         if f.drag is not None:
             d = f.drag
             out.append(
@@ -123,6 +132,7 @@ class LogIdentification:
             "attitude": [a.to_dict() for a in self.attitude],
             "simulated_attitude": self.simulated_attitude,
             "refusals": [r.to_dict() for r in self.refusals],
+            "px4_hover_thrust": self.px4_hover_thrust,
             "vehicle": to_plain(self.vehicle),
         }
 
@@ -250,4 +260,16 @@ def identify_log(
         refusals=tuple(refusals),
         vehicle=vehicle,
         simulated_attitude=simulated,
+        px4_hover_thrust=_px4_hover(log, forces.grid.segment_s),
     )
+
+
+def _px4_hover(log: FlightLog, segment_s: tuple[float, float]) -> float | None:
+    """Mean of PX4's hover_thrust_estimate over the segment (valid samples), or None."""
+    import numpy as np
+
+    if log.hover_thrust is None:
+        return None
+    h = log.hover_thrust.window(*segment_s).values
+    h = h[np.isfinite(h)]
+    return float(np.mean(h)) if h.size else None

@@ -10,9 +10,9 @@ the position setpoint.
 Example:
     >>> from l1track.engine.simulate import simulate
     >>> from l1track.trajectories.library import Circle
-    >>> log = log_from_simulation(simulate(Circle(omega_rad_s=1.0), duration_s=3.0))
+    >>> log = log_from_simulation(simulate(Circle(omega_rad_s=1.0), duration_s=8.0))
     >>> log.specific_force_b.values.shape[1], round(log.duration_s, 1)
-    (3, 3.0)
+    (3, 8.0)
 """
 
 from __future__ import annotations
