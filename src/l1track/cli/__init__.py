@@ -440,6 +440,8 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         from l1track.cli.logs import cmd_identify_log
 
         return cmd_identify_log(args)
+    if args.segment or args.mass is not None:
+        raise UsageError("identify: --segment and --mass need --log FILE")
     from l1track.experiments.identify import identify_drag
 
     if not (0 <= args.seed < 2**32):

@@ -17,6 +17,14 @@ the held-out R^2 is below 0.5. A tau or T that ends on its bound is not a refusa
 delay of similar size fit such a record equally well (the same holds for ``tune``'s own fit,
 tau = 1 ms and T = 97 ms on the default vehicle); their sum ``effective_lag_s`` is what the
 record determines, and :attr:`AttitudeAxisFit.note` says so.
+
+Example (``tune`` fits 97 ms to the default vehicle's loop):
+    >>> from l1track.engine.simulate import simulate
+    >>> from l1track.logs.simlog import log_from_simulation
+    >>> from l1track.trajectories.library import Eight
+    >>> log = log_from_simulation(simulate(Eight(omega_rad_s=1.5), duration_s=12.0))
+    >>> [(a.axis, a.identified, round(a.effective_lag_s, 2)) for a in fit_attitude(log)]
+    [('roll', True, 0.09), ('pitch', True, 0.1)]
 """
 
 from __future__ import annotations

@@ -1,10 +1,21 @@
-"""Read the CSV exported by ETH's data-driven-dynamics pipeline into a FlightLog.
+r"""Read the CSV exported by ETH's data-driven-dynamics pipeline into a FlightLog.
 
 Columns (that project's ``resources/quadrotor_model.csv``): ``timestamp`` [us], ``u0``-``u3``
 motor PWM [1000-2000 us] in PX4 order, ``vx vy vz`` [m/s] NED, ``q0``-``q3`` attitude scalar-first
 (FRD -> NED), ``ang_vel_x/y/z`` [rad/s] FRD, ``acc_b_x/y/z`` specific force [m/s^2] FRD and
 optionally ``landed``. Other columns are ignored. The CSV holds no position: ``position_w`` is
 the integral of the velocity from 0 (a path for replay, not a measured position).
+
+Example (ten rows of a level hover):
+    >>> import tempfile, pathlib
+    >>> head = ",".join(REQUIRED_COLUMNS)
+    >>> row = "{t},1500,1500,1500,1500,0,0,0,1,0,0,0,0,0,0,0,0,-9.81"
+    >>> text = head + "\n" + "\n".join(row.format(t=10000 * i) for i in range(10))
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "hover.csv"
+    >>> _ = path.write_text(text)
+    >>> log = read_eth_csv(path)
+    >>> float(log.specific_force_b.values[0, 2]), log.motor_command.values[0].tolist()
+    (9.81, [0.5, 0.5, 0.5, 0.5])
 """
 
 from __future__ import annotations

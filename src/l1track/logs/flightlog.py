@@ -23,11 +23,26 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from l1track.validation import ConfigError, FieldProblem
+from l1track.validation import Collector, ConfigError, FieldProblem
 
 __all__ = ["FlightLog", "LogFormat", "ModeChange", "Series", "TopicInfo"]
 
 FloatArray = NDArray[np.float64]
+# columns of each FlightLog quantity (1 = a scalar series)
+_WIDTHS = {
+    "position_w": 3,
+    "velocity_w": 3,
+    "quat_wb": 4,
+    "quat_sp_wb": 4,
+    "omega_b": 3,
+    "specific_force_b": 3,
+    "motor_command": 4,
+    "thrust_sp": 1,
+    "position_sp_w": 3,
+    "hover_thrust": 1,
+    "armed": 1,
+    "landed": 1,
+}
 
 
 class LogFormat(enum.Enum):
@@ -155,20 +170,20 @@ class FlightLog:
     modes: tuple[ModeChange, ...] = ()
     parameters: dict[str, float] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        c = Collector()
+        if not (np.isfinite(self.duration_s) and self.duration_s >= 0.0):
+            c.add(f"{self.source}: duration_s", self.duration_s, "must be finite and >= 0")
+        for name, width in _WIDTHS.items():
+            s = getattr(self, name)
+            if s is None:
+                continue
+            if not isinstance(s, Series):
+                c.add(f"{self.source}: {name}", type(s).__name__, "must be a Series or None")
+            elif (s.values.shape[1:] or (1,))[0] != width or s.values.ndim > 2:
+                c.add(f"{self.source}: {name}", s.values.shape, f"must have {width} columns")
+        c.raise_if_any()
+
     def present(self) -> list[str]:
         """Names of the quantities this log holds."""
-        names = [
-            "position_w",
-            "velocity_w",
-            "quat_wb",
-            "quat_sp_wb",
-            "omega_b",
-            "specific_force_b",
-            "motor_command",
-            "thrust_sp",
-            "position_sp_w",
-            "hover_thrust",
-            "armed",
-            "landed",
-        ]
-        return [n for n in names if getattr(self, n) is not None]
+        return [n for n in _WIDTHS if getattr(self, n) is not None]

@@ -14,6 +14,15 @@ gives k2, k1, a_z and (by a grid search on the training part) tau.
 Each parameter is kept only when the excitation identifies it (significant at 3 sigma, the
 regressor varied enough); otherwise it is refused with the reason and the vehicle keeps its
 base value.
+
+Example (the default vehicle: thrust-to-weight 1.8):
+    >>> from l1track.engine.simulate import simulate
+    >>> from l1track.logs.simlog import log_from_simulation
+    >>> from l1track.trajectories.library import Eight
+    >>> log = log_from_simulation(simulate(Eight(omega_rad_s=1.5), duration_s=12.0))
+    >>> fits = fit_forces(log)
+    >>> round(fits.thrust.thrust_to_weight, 2), fits.drag.quality.r2_test > 0.99
+    (1.8, True)
 """
 
 from __future__ import annotations

@@ -11,6 +11,15 @@ is visible before tuning.
 Rotor speed is not in a PX4 log or the ETH CSV, so the speed range cannot be identified: the
 identified vehicle keeps the base ``speed_max_rad_s`` and ``speed_min_rad_s`` and sets
 ``k_f = T(u = 1) / speed_max^2`` so that its thrust range is the identified one.
+
+Example (the default vehicle flown in simulation, identified back; it has c_q = 0.029):
+    >>> from l1track.engine.simulate import simulate
+    >>> from l1track.logs.simlog import log_from_simulation
+    >>> from l1track.trajectories.library import Eight
+    >>> log = log_from_simulation(simulate(Eight(omega_rad_s=1.5), duration_s=12.0))
+    >>> res = identify_log(log, mass_kg=1.0, compare_simulated_attitude=False)
+    >>> round(res.vehicle.aero.quadratic_drag_n_s2_per_m2, 3)
+    0.029
 """
 
 from __future__ import annotations

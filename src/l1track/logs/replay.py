@@ -8,6 +8,16 @@ that it stays at least 1 m above the simulated ground plane (the simulation has 
 effect, so the shift changes nothing else). The logged tracking error is the RMS of
 ``|p - p_sp|`` over the same run (None when the log holds no setpoint); the simulated ones are
 the RMSE (31) of each controller over the replayed part.
+
+Example:
+    >>> from l1track.engine.simulate import simulate
+    >>> from l1track.logs.simlog import log_from_simulation
+    >>> from l1track.trajectories.library import Eight
+    >>> log = log_from_simulation(simulate(Eight(omega_rad_s=1.5), duration_s=12.0))
+    >>> from l1track.vehicle.params import default_vehicle
+    >>> r = replay_log(log, default_vehicle())
+    >>> r.reference_from, r.status["adaptive"], r.rmse_m["adaptive"] < r.rmse_m["baseline"]
+    ('setpoints', 'completed', True)
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Read a PX4 ULog file into a :class:`~l1track.logs.flightlog.FlightLog` (pyulog, extra ``logs``).
+r"""Read a PX4 ULog file into a :class:`~l1track.logs.flightlog.FlightLog` (pyulog, extra ``logs``).
 
 Topics read (instance 0; the first of the alternatives that the log holds):
 
@@ -18,6 +18,16 @@ Topics read (instance 0; the first of the alternatives that the log holds):
 A file is refused (:class:`~l1track.validation.ConfigError`, exit 2 in the CLI) when it is not a
 ULog, when its last message is cut short (a truncated copy: pyulog itself silently keeps what it
 could read), when pyulog reports corruption, or when it holds no data message.
+
+Example:
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "x.ulg"
+    >>> _ = path.write_bytes(b"ULog\x01\x12\x35\x01" + bytes(8) + b"\x10\x00B")
+    >>> try:
+    ...     read_ulog(path)
+    ... except Exception as err:
+    ...     print(str(err).split(" = ")[1])
+    'truncated at byte 19 (a message needs 19 bytes from 16)': must be a complete ULog file
 """
 
 from __future__ import annotations
