@@ -254,6 +254,9 @@ def fit_forces(log: FlightLog, segment: tuple[float, float] | None = None) -> Fo
         return np.asarray(np.mean(np.sqrt(th / th_h), axis=1))
 
     s = speed_ratio(first)
+    if not (np.all(np.isfinite(s)) and 0.5 < float(np.mean(s[air])) < 2.0):
+        # the first thrust pass is not usable (it is refused below): no rotor-speed scaling
+        s = ones
 
     # --- horizontal: drag ---
     drag: DragFit | None = None
