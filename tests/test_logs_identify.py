@@ -97,6 +97,7 @@ def test_eth_flight_identification_is_plausible():
 
 
 def test_sitl_takeoff_attitude_refused_with_reason():
+    pytest.importorskip("pyulog", reason="ULog reading needs the logs extra (pyulog)")
     r = identify_log(load_log(SITL))
     for a in r.attitude:
         assert not a.identified

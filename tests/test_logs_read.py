@@ -79,3 +79,16 @@ def test_csv_missing_columns_refused(tmp_path):
     bad.write_text("timestamp,u0\n1,2\n")
     with pytest.raises(ConfigError, match="missing columns"):
         load_log(bad)
+
+
+def test_inspect_a_folder_one_line_per_log_and_exit_2_if_one_is_bad(tmp_path, capsys):
+    assert main(["log", "inspect", str(DATA / "px4-ulog")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 5 and lines[-1].startswith("sample_px4_events.ulg: 31.1 s, airborne")
+    (tmp_path / "cut.ulg").write_bytes(
+        (DATA / "px4-ulog" / "sample_px4_events.ulg").read_bytes()[:5000]
+    )
+    (tmp_path / "good.csv").write_bytes(CSV.read_bytes())
+    assert main(["log", "inspect", str(tmp_path)]) == 2
+    out, err = capsys.readouterr()
+    assert out.startswith("good.csv: 55.6 s") and "cut.ulg" in err and err.count("\n") == 1

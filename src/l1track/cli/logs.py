@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+from pathlib import Path
 from typing import Any
 
 __all__ = ["cmd_identify_log", "register"]
@@ -18,7 +20,12 @@ def register(sub: Any) -> None:
     p = sub.add_parser("log", help="flight logs (PX4 ULog, ETH CSV): inspect, replay")
     logsub = p.add_subparsers(dest="log_command", required=True, parser_class=type(p))
     q = logsub.add_parser("inspect", help="duration, topics, phases, supported identifications")
-    q.add_argument("file", metavar="FILE", help="a .ulg or .csv flight log")
+    q.add_argument(
+        "files",
+        metavar="FILE",
+        nargs="+",
+        help=".ulg or .csv flight logs, or folders of them (one line per log when several)",
+    )
     q.add_argument("--all-topics", action="store_true", help="list every topic")
     q.add_argument("--json", action="store_true", help="print one JSON object")
     q.set_defaults(func=_cmd_inspect)
@@ -32,16 +39,53 @@ def register(sub: Any) -> None:
     r.set_defaults(func=_cmd_replay)
 
 
+def _log_files(items: list[str]) -> list[Path]:
+    out: list[Path] = []
+    for item in items:
+        p = Path(item)
+        if p.is_dir():
+            out += sorted(q for q in p.iterdir() if q.suffix.lower() in (".ulg", ".csv"))
+        else:
+            out.append(p)
+    return out
+
+
 def _cmd_inspect(args: argparse.Namespace) -> int:
+    from l1track.cli import UsageError
     from l1track.logs.inspect import inspect_log
     from l1track.logs.reader import load_log
+    from l1track.validation import ConfigError
 
-    summary = inspect_log(load_log(args.file))
+    files = _log_files(args.files)
+    if len(files) == 1 and not Path(args.files[0]).is_dir():
+        summary = inspect_log(load_log(files[0]))
+        if args.json:
+            print(json.dumps(summary.to_dict()))
+        else:
+            print(summary.format(all_topics=args.all_topics))
+        return 0
+    if not files:
+        raise UsageError(f"log inspect {' '.join(args.files)}: no .ulg or .csv files")
+    failed = 0
+    rows = []
+    for path in files:
+        try:
+            summary = inspect_log(load_log(path))
+        except ConfigError as err:
+            failed += 1
+            print(f"l1track: error: {err}", file=sys.stderr)
+            continue
+        if args.json:
+            rows.append(summary.to_dict())
+        else:
+            yes = [s.capability.value for s in summary.support if s.supported]
+            print(
+                f"{path.name}: {summary.log.duration_s:.1f} s, airborne "
+                f"{summary.phases.airborne_s:.1f} s, supports: {', '.join(yes) or 'nothing'}"
+            )
     if args.json:
-        print(json.dumps(summary.to_dict()))
-    else:
-        print(summary.format(all_topics=args.all_topics))
-    return 0
+        print(json.dumps(rows))
+    return 2 if failed else 0
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:

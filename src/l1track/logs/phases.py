@@ -125,12 +125,12 @@ def supported(log: FlightLog, phases: FlightPhases | None = None) -> list[Suppor
 
         sp = log.quat_sp_wb
         m = _airborne_mask(sp.t_s, phases)
-        if m.sum() < 10:
+        if m.sum() < 40:
             out.append(
                 Support(
                     capability=Capability.ATTITUDE,
                     supported=False,
-                    reason="fewer than 10 airborne setpoint samples",
+                    reason=f"{int(m.sum())} airborne setpoint samples (needs 40)",
                 )
             )
         else:
