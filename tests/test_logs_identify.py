@@ -103,6 +103,10 @@ def test_sitl_takeoff_attitude_refused_with_reason():
         assert not a.identified
         assert a.refusal is not None and "too little excitation" in a.refusal.reason
     assert r.forces.drag is None  # hovering take-off: 0.03 m/s horizontal
+    # the hover point is identified: PX4's own hover-thrust estimator says 0.488 over the
+    # flight and the fit 0.490 (motor commands at 10 Hz; 0.02 is 4 % of the hover command)
+    assert r.forces.thrust is not None and r.px4_hover_thrust is not None
+    assert r.forces.thrust.hover_command == pytest.approx(r.px4_hover_thrust, abs=0.02)
     names = {x.name for x in r.refusals}
     assert "drag (a_x, a_y, c_q)" in names and "attitude roll" in names
 

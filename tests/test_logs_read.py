@@ -40,6 +40,8 @@ def test_inspect_reports_phases_of_the_sitl_takeoff(capsys):
     assert main(["log", "inspect", str(DATA / "px4-ulog" / "sample_px4_events.ulg")]) == 0
     out = capsys.readouterr().out
     assert "armed: 14.9-30.1 s" in out
+    # the land detector clears at 16.7 s while the motors spool up; it rises at 19.3 s
+    assert "airborne: 19.3-25.6 s" in out
     assert "takeoff from 14.9 s" in out
     assert "attitude  no  setpoint RMS" in out
 

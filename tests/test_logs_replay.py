@@ -27,7 +27,8 @@ def test_sitl_setpoints_replayed_with_logged_error():
     pytest.importorskip("pyulog", reason="ULog reading needs the logs extra (pyulog)")
     r = replay_log(load_log(DATA / "px4-ulog" / "sample_px4_events.ulg"), ETH)
     assert r.reference_from == "setpoints"
-    assert r.logged_rmse_m is not None and 0.0 < r.logged_rmse_m < 1.0  # measured 0.254 m
+    # measured 0.041 m over the off-the-ground run 19.4-25.6 s
+    assert r.logged_rmse_m is not None and 0.0 < r.logged_rmse_m < 0.2
     for name in ("baseline", "adaptive"):
         assert r.status[name] == "completed" and math.isfinite(r.rmse_m[name])
 

@@ -1,7 +1,9 @@
 """Flight phases of a log (armed, airborne, modes) and which identifications it supports.
 
-Airborne: the land detector's ``landed == 0`` where it is logged; a ULog without a land
-detector counts as airborne while armed; a CSV without ``landed`` counts as airborne throughout.
+Airborne: the land detector's ``landed == 0`` where it is logged, trimmed to the times the
+vehicle is 0.1 m above its height while landed (when positions are logged); a ULog without a
+land detector counts as airborne while armed; a CSV without ``landed`` counts as airborne
+throughout.
 Intervals are [start, end] in log time [s].
 
 Example:
@@ -29,6 +31,8 @@ BoolArray = NDArray[np.bool_]
 MIN_TILT_EXCITATION_RAD = np.deg2rad(1.0)
 # drag-fit minimum: horizontal speed reached [m/s]
 MIN_SPEED_M_S = 1.0
+# height above the ground (the median height while landed) that counts as off the ground [m]
+GROUND_CLEARANCE_M = 0.1
 
 
 def intervals(t_s: NDArray[np.float64], flag: BoolArray) -> list[tuple[float, float]]:
@@ -60,6 +64,33 @@ class FlightPhases:
         return float(sum(b - a for a, b in self.airborne))
 
 
+def _off_the_ground(
+    log: FlightLog, airborne: list[tuple[float, float]]
+) -> list[tuple[float, float]]:
+    """Trim airborne intervals to the times the vehicle is above its ground height.
+
+    PX4's land detector clears ``landed`` while the motors spool up on the ground (in the SITL
+    take-off, at 16.7 s, two seconds before the vehicle climbs) and sets it after touch-down:
+    samples on the ground do not obey the flight model. The ground height is the median logged
+    height while landed; a sample counts when it is ``GROUND_CLEARANCE_M`` above it.
+    """
+    if log.position_w is None or log.landed is None or not airborne:
+        return airborne
+    landed = log.landed.values > 0.5
+    if not landed.any():
+        return airborne
+    z = log.position_w.values[:, 2]
+    z_ground = float(np.median(np.interp(log.landed.t_s[landed], log.position_w.t_s, z)))
+    up = intervals(log.position_w.t_s, z > z_ground + GROUND_CLEARANCE_M)
+    out = []
+    for a, b in airborne:
+        for c, d in up:
+            lo, hi = max(a, c), min(b, d)
+            if hi > lo:
+                out.append((lo, hi))
+    return out
+
+
 def flight_phases(log: FlightLog) -> FlightPhases:
     """Armed and airborne intervals and mode changes of ``log``."""
     armed: list[tuple[float, float]] = []
@@ -72,6 +103,7 @@ def flight_phases(log: FlightLog) -> FlightPhases:
         airborne = list(armed)
     elif log.format.value != "ulog" and log.velocity_w is not None:
         airborne = [(float(log.velocity_w.t_s[0]), float(log.velocity_w.t_s[-1]))]
+    airborne = _off_the_ground(log, airborne)
     return FlightPhases(
         armed=tuple(armed),
         airborne=tuple(airborne),
