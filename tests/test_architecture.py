@@ -18,6 +18,8 @@ LAYER = {
     "analysis": 3,
     "engine": 4,
     "experiments": 5,
+    "logs": 5,
+    "interop": 5,
     "io": 6,
     "plotting": 6,
     "cli": 7,
