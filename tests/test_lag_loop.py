@@ -198,8 +198,8 @@ def test_flown_delay_margin_reports_no_margin_for_gamma_n_100() -> None:
 
 
 def test_force_authority_in_newtons() -> None:
-    """Default 1 kg: integrator 0.129 g x 2 m s = 2.53 N < 2.91 N of a 10 m/s wind (advisory);
-    c0 bound 5 N covers it. 1e-9: arithmetic."""
+    """Default 1 kg: integrator 0.129 g x 2 m s = 2.53 N < 2.91 N of a 10 m/s wind (WARN);
+    c0 bound 5 N covers it; 14 m/s (5.7 N) exceeds both. 1e-9: arithmetic."""
     r = check_configuration(default_vehicle(), ADAPTIVE)
     integ = r[Check.INTEGRATOR_FORCE_AUTHORITY]
     c0 = r[Check.ADAPTATION_FORCE_AUTHORITY]
@@ -208,7 +208,12 @@ def test_force_authority_in_newtons() -> None:
     assert integ.advisory and not integ.passed and r.passed
     assert c0.passed and math.isclose(c0.value, 5.0, rel_tol=1e-9)
     weak = check_configuration(default_vehicle(), ADAPTIVE, wind_speed_m_s=14.0)
-    assert Check.ADAPTATION_FORCE_AUTHORITY in [x.name for x in weak.failed()]
+    # both authorities are advisory: a wind envelope, not a stability condition
+    assert [x.name for x in weak.warnings()] == [
+        Check.INTEGRATOR_FORCE_AUTHORITY,
+        Check.ADAPTATION_FORCE_AUTHORITY,
+    ]
+    assert weak.passed
 
 
 @pytest.mark.parametrize("n", [0, 1, 9, 10, 11, 25])

@@ -185,7 +185,7 @@ def check_configuration(
             wind_force=wind,
             wind_speed_m_s=wind_speed_m_s,
             what="adaptation authority (c0 projection bound)",
-            advisory=False,
+            advisory=True,
         ),
     )
     parameters = {
