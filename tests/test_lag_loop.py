@@ -1,8 +1,8 @@
 """The linearised hover axis with the attitude lag (analysis/lag_loop.py) against flight.
 
 Numbers measured on this branch (docs/checks.md): linear critical Gamma_SI 4270 on the default
-1 kg vehicle (flight: hover tilt 9.3 deg at 4000, 21.3 deg at 4500), 3208 on the 2.6 kg vehicle
-(flight: 1.5 deg at 3000, 14 deg and growing at 3500); linear delay margin 226 ms at
+1 kg vehicle (flight: hover tilt 9.3 deg at 4000, 21.3 deg at 4500), 2271 on the 2.6 kg vehicle
+(flight: 1.0 deg at 2000, 8.7 deg at 2500, a 61 deg cycle at 3000); linear delay margin 226 ms at
 Gamma_SI = 100 and 50 ms at Gamma_n = 20 (flight, delay_margin: 202.5 and 41 ms).
 """
 
@@ -121,7 +121,7 @@ def test_onset_gamma_agrees_with_flight_within_factor_1p3() -> None:
     """Flown hovers (mocap noise, 20 s) are clean at crit/1.3 and limit-cycle at 1.3 crit.
 
     Factor 1.3: flight onset is between 4000 and 4500 on the 1 kg vehicle (linear 4270) and
-    between 3000 and 3500 on the 2.6 kg vehicle (linear 3208); near the onset the cycle grows
+    between 2000 and 3000 on the 2.6 kg vehicle (linear 2271); near the onset the cycle grows
     slowly, so 20 s flights need some distance from it.
     """
     v1 = default_vehicle()
@@ -129,7 +129,7 @@ def test_onset_gamma_agrees_with_flight_within_factor_1p3() -> None:
     crit1 = critical_gamma(_loop(100.0))
     crit2 = critical_gamma(axis_loop_from_config(v2, config_for(100.0, 10.0, vehicle=v2, base=c2)))
     assert crit1 is not None and crit2 is not None
-    assert 3500 < crit1 < 5000 and 2500 < crit2 < 4000  # the measured onsets (docstring)
+    assert 3500 < crit1 < 5000 and 1800 < crit2 < 3000  # the measured onsets (docstring)
     specs = []
     for v, c, crit in ((v1, None, crit1), (v2, c2, crit2)):
         for g in (crit / 1.3, crit * 1.3):
@@ -248,3 +248,39 @@ def test_check_agrees_with_flight_on_the_full_grid() -> None:
     from l1track.experiments.check_grid import run_grid
 
     _agrees(run_grid())
+
+
+def test_heavy_vehicle_has_the_identified_slow_attitude_response() -> None:
+    """Flown identification (tune's excitation, second order + delay): about 7 rad/s, 0.5, 0.1 s.
+
+    Measured 7.01 rad/s, 0.49, 110 ms; the bounds are the issue's "about" (roughly +-15 %).
+    """
+    from l1track.analysis.lowfit import ModelStructure, fit_low_order
+    from l1track.engine.simulate import simulate
+    from l1track.trajectories.library import Waypoints
+
+    pts = np.array(
+        [[0, 0, 1], [0, 0, 1], [0.3, 0, 1], [-0.3, 0, 1], [0.2, 0, 1], [0, 0, 1], [0, 0, 1]],
+        dtype=float,
+    )
+    times = np.array([0.0, 1.0, 1.6, 2.6, 3.4, 4.2, 6.0])
+    res = simulate(
+        Waypoints(times, pts),
+        vehicle=heavy_vehicle(),
+        controller=heavy_controller(),
+        duration_s=6.0,
+        rmse_window_s=(0.0, 6.0),
+    )
+    h = res.histories
+    delivered = h.rotor_thrust_n.sum(axis=1) * h.R_wb[:, 0, 2]
+    fit = fit_low_order(
+        h.t_s,
+        h.force_des_w[:, 0],
+        delivered,
+        structure=ModelStructure.SECOND_ORDER,
+        with_delay=True,
+    )
+    assert fit.natural_frequency_rad_s is not None and fit.damping_ratio is not None
+    assert 6.0 < fit.natural_frequency_rad_s < 8.0
+    assert 0.4 < fit.damping_ratio < 0.6
+    assert 0.08 < fit.delay_s < 0.14

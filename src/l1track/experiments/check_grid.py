@@ -180,8 +180,9 @@ def heavy_vehicle() -> Vehicle:
 
     Modelled on a PX4 quadrotor whose attitude response was identified from flight logs (roll/
     pitch second order near 7.3 rad/s, damping 0.5, or a 62 ms lag plus about 100 ms delay):
-    slow motors (90 ms) and, with :func:`heavy_controller`, soft attitude and rate gains. Drag
-    scaled from the default vehicle by frontal area (mass^(2/3)).
+    slow motors (90 ms) and, with :func:`heavy_controller`, soft attitude and rate gains; the
+    flown identification gives 7.0 rad/s, damping 0.49, 110 ms delay (``docs/checks.md``).
+    Drag scaled from the default vehicle by frontal area (mass^(2/3)).
     """
     d = default_vehicle()
     scale = 2.6 ** (2.0 / 3.0)
@@ -209,8 +210,8 @@ def heavy_controller(base: ControllerConfig | None = None) -> ControllerConfig:
     c = base if base is not None else ControllerConfig()
     return replace(
         c,
-        attitude=AttitudeGains(K_R=(2.0, 2.0, 6.0)),
-        rate_loop=RateLoopGains(kp=(8.0, 8.0, 4.0), ki=(3.0, 3.0, 1.0), kd=(0.05, 0.05, 0.0)),
+        attitude=AttitudeGains(K_R=(1.5, 1.5, 6.0)),
+        rate_loop=RateLoopGains(kp=(7.0, 7.0, 4.0), ki=(3.0, 3.0, 1.0), kd=(0.05, 0.05, 0.0)),
     )
 
 
