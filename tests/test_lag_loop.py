@@ -284,3 +284,22 @@ def test_heavy_vehicle_has_the_identified_slow_attitude_response() -> None:
     assert 6.0 < fit.natural_frequency_rad_s < 8.0
     assert 0.4 < fit.damping_ratio < 0.6
     assert 0.08 < fit.delay_s < 0.14
+
+
+def test_cli_check_names_the_attitude_lag_condition(tmp_path, capsys) -> None:
+    """`l1track check` exits 1 for Gamma_n = 100 naming attitude_lag_margin; 0 for Gamma_SI 100."""
+    from l1track.cli import main
+
+    bad = tmp_path / "gn100.toml"
+    bad.write_text('[controller]\nkind = "adaptive"\n[controller.l1]\nadaptation_gain = 100.0\n')
+    assert main(["check", "--config", str(bad)]) == 1
+    err = capsys.readouterr().err
+    assert "failed: attitude_lag_margin" in err
+    good = tmp_path / "gsi100.toml"
+    good.write_text(
+        f'[controller]\nkind = "adaptive"\n[controller.l1]\nadaptation_gain = {100.0 / G**2!r}\n'
+    )
+    assert main(["check", "--config", str(good)]) == 0
+    out = capsys.readouterr()
+    assert "attitude_lag_margin         PASS" in out.out
+    assert "warning: integrator_force_authority" in out.err
