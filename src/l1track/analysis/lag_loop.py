@@ -30,7 +30,9 @@ measurement latency, at physics-step resolution) and the undelayed attitude at e
 omega_c; the rate loop runs every ``physics_hz / rate_loop_hz`` physics steps; the plant is
 discretised exactly (zero-order hold) at the physics step. The closed loop is therefore an exact
 linear periodic system whose one-tick map (the monodromy matrix) is built here; it is stable when
-its spectral radius is < 1. No Pade approximant of Ts is needed, and a latency of n physics steps
+its spectral radius is < 1 (exact when the rate-loop period divides the controller period, as
+with the default 500 Hz / 100 Hz; otherwise the rate ticks are placed at the same phases in every
+tick, an approximation). No Pade approximant of Ts is needed, and a latency of n physics steps
 is exact (the state carries the p, v samples the controller will read later).
 
 Instead of the derived rate-loop model, an identified attitude model (what ``l1track tune`` fits,
