@@ -292,15 +292,19 @@ def test_cli_check_names_the_attitude_lag_condition(tmp_path, capsys) -> None:
     from l1track.cli import main
 
     bad = tmp_path / "gn100.toml"
-    bad.write_text('[controller]\nkind = "adaptive"\n[controller.l1]\nadaptation_gain = 100.0\n')
+    bad.write_text(
+        '[controller]\nkind = "adaptive"\n[controller.l1]\nadaptation_gain = 100.0\n'
+        'adaptation_gain_units = "weight_normalised"\n'
+    )
     assert main(["check", "--config", str(bad)]) == 1
     err = capsys.readouterr().err
     assert "failed: attitude_lag_margin" in err
     good = tmp_path / "gsi100.toml"
     good.write_text(
-        f'[controller]\nkind = "adaptive"\n[controller.l1]\nadaptation_gain = {100.0 / G**2!r}\n'
+        '[controller]\nkind = "adaptive"\n[controller.l1]\nadaptation_gain = 100.0\n'
+        'adaptation_gain_units = "si"\n'
     )
     assert main(["check", "--config", str(good)]) == 0
     out = capsys.readouterr()
     assert "attitude_lag_margin         PASS" in out.out
-    assert "warning: integrator_force_authority" in out.err
+    assert "warning" not in out.err  # the default authorities hold a 10 m/s wind
