@@ -1,4 +1,4 @@
-"""Reliability scenarios (``/work/shared/guide/reliability-scenarios.md``) on the default vehicle.
+"""Reliability scenarios (``docs/reliability.md``) on the default vehicle.
 
 #3 Dryden turbulence, #4 1-cos gust, #5 motor loss of effectiveness, #7 battery sag,
 #16 determinism. Bands hold on every sample after a settle window; each stochastic check

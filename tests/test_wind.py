@@ -1,4 +1,4 @@
-"""Wind generators against their specification (reliability-scenarios.md #3, #4, #16).
+"""Wind generators against their specification (docs/reliability.md #3, #4, #16).
 
 Dryden (MIL-F-8785C): sigma and length scales over 600 s, the exact autocorrelation over an
 ensemble, stationarity from t = 0, seeds and per-axis streams; 1-cos gust shape; mean wind;

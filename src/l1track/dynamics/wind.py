@@ -21,7 +21,7 @@ Sources: MIL-F-8785C, "Flying Qualities of Piloted Airplanes" (1980), section 3.
   wind speed at 20 ft: 15 kt light, 30 kt moderate, 45 kt severe (the spec's low-altitude
   intensity figure). At h = 2 m (6.56 ft) and W20 = 15 kt these give sigma_u = sigma_v =
   1.52 m/s, sigma_w = 0.77 m/s, L_u = L_v = 15.41 m, L_w = 2 m, the "light" values of
-  ``reliability-scenarios.md`` #3 (:meth:`DrydenTurbulence.low_altitude` computes them;
+  ``docs/reliability.md`` #3 (:meth:`DrydenTurbulence.low_altitude` computes them;
   moderate, W20 = 30 kt, doubles the sigmas, same scales). h = 2 m is used because it
   reproduces that table and is near the tests' 1 m flight height.
 * Discrete gust: ``v = (v_m / 2) (1 - cos(pi x / d_m))`` for ``0 <= x <= d_m``,

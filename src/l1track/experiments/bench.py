@@ -1,4 +1,4 @@
-"""The project's performance benchmark (issue 6, ``shared/guide/performance-targets.md``).
+"""The project's performance benchmark (issue 6, ``docs/performance.md``).
 
 Measures, in one process on the machine it runs on:
 
@@ -56,10 +56,11 @@ TARGETS: dict[str, float] = {
     "peak_rss_mib": 250.0,
     "fly_warm_s": 2.0,
     "rotorpy_ratio": 400.0,
+    "controller_update_us": 20.0,
 }
 """Issue 6's targets (this 2-core machine); ``*_over_*``, RSS and times are upper bounds."""
 
-_UPPER_BOUNDS = ("adaptive_over_baseline", "peak_rss_mib", "fly_warm_s")
+_UPPER_BOUNDS = ("adaptive_over_baseline", "peak_rss_mib", "fly_warm_s", "controller_update_us")
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,9 @@ class BenchReport:
             not measured).
         rotorpy_ratio: our single-flight RTF / RotorPy's RTF on the same circle (None when
             RotorPy is not installed); rotorpy: RotorPy's measurement as a dict.
+        controller_update_us: median wall time of one ``Controller.update`` called from
+            Python (adaptive, a Circle reference), measurement and command objects included
+            [us]; controller_rate_update_us: the same for ``Controller.rate_update``.
         machine: CPU model, cores, Python, numpy, numba, threading layer.
         targets: issue 6's targets; missed: names of the targets this run missed.
     """
@@ -109,6 +113,8 @@ class BenchReport:
     fly_warm_s: float | None
     rotorpy_ratio: float | None
     rotorpy: dict[str, Any] | None
+    controller_update_us: float
+    controller_rate_update_us: float
     machine: dict[str, Any]
     targets: dict[str, float]
     missed: tuple[str, ...]
@@ -138,6 +144,8 @@ class BenchReport:
             f"(scaling {self.batch_scaling:.2f}; targets >= 4,000,000 and >= 1.8)",
             f"peak RSS (whole process): {self.peak_rss_mib:.0f} MiB (target <= 250)",
             f"first kernel call in this process: {self.first_call_s:.2f} s",
+            f"Controller.update from Python (adaptive): {self.controller_update_us:.1f} us "
+            f"median (target <= 20); rate_update {self.controller_rate_update_us:.1f} us",
         ]
         if self.fly_warm_s is not None:
             lines.append(
@@ -229,6 +237,38 @@ def _fly_warm_s() -> float | None:
     return times[-1]
 
 
+def controller_call_us(n: int = 20_000) -> tuple[float, float]:
+    """Median wall time [us] of ``Controller.update`` and ``rate_update`` called from Python.
+
+    The adaptive controller on a 1 kg vehicle follows a Circle from a measurement object
+    that changes every call (what an external loop does); timed call by call, so the median
+    ignores the interpreter's occasional pauses.
+    """
+    from l1track.control.stepwise import Controller, Measurement
+    from l1track.vehicle.params import default_vehicle
+
+    traj = Circle(omega_rad_s=2.0)
+    ctrl = Controller(ControllerConfig(kind=ControllerKind.ADAPTIVE), default_vehicle())
+    ref0 = traj.sample(0.0)
+    meas = Measurement(position_w=ref0.position, velocity_w=ref0.velocity)
+    ctrl.reset(meas)
+    Ts = ctrl.period_s
+    t_upd = np.empty(n)
+    t_rate = np.empty(n)
+    clock = time.perf_counter
+    for k in range(n):
+        m = Measurement(position_w=ref0.position, velocity_w=ref0.velocity)
+        t0 = clock()
+        ctrl.update(k * Ts, m, traj)
+        t1 = clock()
+        ctrl.rate_update(m.omega_b)
+        t2 = clock()
+        t_upd[k] = t1 - t0
+        t_rate[k] = t2 - t1
+    skip = min(100, n // 10)  # the first calls load the compiled code
+    return float(np.median(t_upd[skip:]) * 1e6), float(np.median(t_rate[skip:]) * 1e6)
+
+
 def run_bench(*, quick: bool = False, threads: int | None = None) -> BenchReport:
     """Run the benchmark; ``quick`` shrinks repeats and the batch, skips RotorPy and fly.
 
@@ -288,6 +328,7 @@ def run_bench(*, quick: bool = False, threads: int | None = None) -> BenchReport
     sps_one = statistics.median(runs_one)
     rss = peak_rss_mib()
 
+    upd_us, rate_us = controller_call_us(2_000 if quick else 20_000)
     fly = None if quick else _fly_warm_s()
     rotorpy = None
     ratio = None
@@ -306,6 +347,7 @@ def run_bench(*, quick: bool = False, threads: int | None = None) -> BenchReport
         "peak_rss_mib": rss,
         "fly_warm_s": fly,
         "rotorpy_ratio": ratio,
+        "controller_update_us": upd_us,
     }
     missed = []
     for name, target in TARGETS.items():
@@ -334,6 +376,8 @@ def run_bench(*, quick: bool = False, threads: int | None = None) -> BenchReport
         fly_warm_s=fly,
         rotorpy_ratio=ratio,
         rotorpy=rotorpy,
+        controller_update_us=upd_us,
+        controller_rate_update_us=rate_us,
         machine=_machine(),
         targets=dict(TARGETS),
         missed=tuple(missed),

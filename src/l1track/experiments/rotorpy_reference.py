@@ -1,6 +1,6 @@
 """Reference measurement of RotorPy on the project's benchmark workload.
 
-The performance targets (``shared/guide/performance-targets.md``) compare l1track with RotorPy on
+The performance targets (``docs/performance.md``) compare l1track with RotorPy on
 one workload: a quadrotor tracking a planar circle (1 m radius, 2 rad/s, 20 s simulated) with the
 tool's stock geometric controller at its default rate. This module runs that flight in RotorPy, in
 the calling process, so that a benchmark can print the ratio of its own figure to RotorPy's,
