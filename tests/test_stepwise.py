@@ -164,3 +164,15 @@ def test_model_differs_from_plant():
 
     cmd = ctrl.update(0.0, meas, Hover())
     np.testing.assert_allclose(cmd.thrust_n, 1.3 * 9.81, rtol=1e-12)
+
+
+def test_readme_controller_loop_prints_fly_rmse_to_all_digits():
+    """examples/controller_loop.py (the README's snippet) equals simulate, digit for digit."""
+    import runpy
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "controller_loop.py"
+    main = runpy.run_path(str(path))["main"]
+    cfg = ControllerConfig(kind=ControllerKind.ADAPTIVE)
+    res = simulate(Circle(omega_rad_s=2.0), controller=cfg, duration_s=9.0)
+    assert repr(main(duration_s=9.0)) == repr(res.rmse_m)
