@@ -104,7 +104,8 @@ class OffboardOptions:
         set_offboard: send MAV_CMD_DO_SET_MODE OFFBOARD after the preamble.
         planned_rate_ff: send the setpoint's body rate (finite difference of the attitude
             setpoint) as feed-forward; otherwise type_mask marks the body rates ignored.
-        age_compensation: predict the position forward by velocity x its age on arrival.
+        age_compensation: predict the position forward by velocity x its age (from the
+            vehicle's time stamp, see :meth:`TelemetryFilter._sample_time`).
         target_system: MAVLink system id of the vehicle (0: the first heartbeat's).
         inject_bad_at_s: test option: at this flight time send malformed bytes and an
             out-of-range SET_ATTITUDE_TARGET (the vehicle must ignore them) [s]; None: never.
@@ -153,9 +154,9 @@ class OffboardResult:
     ``log`` maps names to time-first arrays: ``t_s`` (flight time at each tick),
     ``position_w``, ``velocity_w`` (telemetry, ENU), ``quat_wb`` (FLU -> ENU, scalar-last),
     ``reference_w`` (anchored reference at the tick), ``error_m`` (telemetry position against
-    the reference at the telemetry's arrival), ``thrust_n``, ``thrust_normalised``,
-    ``quat_sp_wxyz_ned`` (what was sent), ``omega_ff_frd``, ``period_s`` (wall time since the
-    previous tick), ``telemetry_age_s``.
+    the reference when the sample was taken: the vehicle's time stamp on our clock),
+    ``thrust_n``, ``thrust_normalised``, ``quat_sp_wxyz_ned`` (what was sent),
+    ``omega_ff_frd``, ``period_s`` (wall time since the previous tick), ``telemetry_age_s``.
     """
 
     reason: EndReason
@@ -180,6 +181,8 @@ class TelemetryFilter:
         self.quat_wb = np.array([0.0, 0.0, 0.0, 1.0])
         self.omega_b = np.zeros(3)
         self.t_pos: float | None = None
+        self.t_pos_sample: float | None = None
+        self._offset: float | None = None
         self.t_att: float | None = None
         self.rejected: dict[str, int] = {}
         self.received = 0
@@ -227,6 +230,7 @@ class TelemetryFilter:
             self.position_w = vec_ned_to_enu(p)
             self.velocity_w = vec_ned_to_enu(v)
             self.t_pos = now
+            self.t_pos_sample = self._sample_time(float(msg.time_boot_ms) * 1.0e-3, now)
         elif kind == "ATTITUDE_QUATERNION":
             q = np.array([msg.q1, msg.q2, msg.q3, msg.q4], dtype=float)
             w = np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed], dtype=float)
@@ -243,6 +247,17 @@ class TelemetryFilter:
             self.t_att = now
         elif kind == "COMMAND_ACK":
             self.acks[int(msg.command)] = int(msg.result)
+
+    def _sample_time(self, t_boot_s: float, now: float) -> float:
+        """When a sample stamped ``t_boot_s`` on the vehicle's clock was taken, on ours.
+
+        The clock offset is the smallest (arrival - stamp) seen so far (the least-delayed
+        sample); it cannot see a constant transport latency, which stays in the age.
+        """
+        offset = now - t_boot_s
+        if self._offset is None or offset < self._offset or abs(offset - self._offset) > 1.0:
+            self._offset = offset  # first sample, a faster one, or the vehicle rebooted
+        return min(t_boot_s + self._offset, now)
 
     def age(self, now: float) -> float:
         """Age of the older of position and attitude [s] (inf before both arrived)."""
@@ -499,7 +514,8 @@ def run_offboard(
             row[tk.REF_POS : tk.REF_POS + 3] += anchor
             ref_pos[:] = row[tk.REF_POS : tk.REF_POS + 3]
             # tracking error of the newest position against the reference when it arrived
-            t_meas = (tel.t_pos if tel.t_pos is not None else now) - t0
+            t_sample = tel.t_pos_sample if tel.t_pos_sample is not None else now
+            t_meas = t_sample - t0
             p_then = np.asarray(trajectory.sample(max(t_meas, 0.0)).position) + anchor
             err = float(np.linalg.norm(meas.position_w - p_then))
             tilt = _tilt_rad(meas.quat_wb)
@@ -507,7 +523,7 @@ def run_offboard(
             if age > opt.stale_s:
                 reason = EndReason.STALE_TELEMETRY
                 message = f"telemetry {age:.3f} s old (limit {opt.stale_s:g} s)"
-                detect = {"telemetry_age_s": age, "last_telemetry_t_s": t - age}
+                detect = {"telemetry_age_s_at_failsafe": age, "last_telemetry_t_s": t - age}
                 break
             if err > opt.max_error_m:
                 reason = EndReason.POSITION_ERROR
@@ -528,7 +544,7 @@ def run_offboard(
                 break
             if opt.age_compensation and math.isfinite(age):
                 # the position is age_p old: predict it forward with the measured velocity
-                age_p = now - (tel.t_pos if tel.t_pos is not None else now)
+                age_p = now - t_sample
                 meas.vector[0:3] += meas.velocity_w * age_p
             cmd = ctrl.update(t, meas, row)
             R_sp = cmd.R_wb_sp
@@ -579,11 +595,12 @@ def run_offboard(
 
 def _inject_bad(link: _Link) -> None:
     """Test option: garbage bytes and an out-of-range SET_ATTITUDE_TARGET."""
-    link.conn.write(b"\xfd\x09garbage-not-mavlink\x00\xff\xfe")
-    link.conn.write(bytes(range(256)))
     nan = float("nan")
     link.send_attitude(np.array([nan, 0.0, 0.0, 0.0]), np.zeros(3), 0.5, 0)
     link.send_attitude(np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), 7.5, 0)  # thrust > 1
+    # garbage last: a stray frame start can swallow the bytes that follow it
+    link.conn.write(b"\xfd\x09garbage-not-mavlink\x00\xff\xfe")
+    link.conn.write(bytes(range(256)))
 
 
 def _stats(x: np.ndarray) -> dict[str, float | None]:

@@ -156,6 +156,7 @@ class _Vehicle:
         self.next_send = dict.fromkeys(self.interval, 0.0)
         self.outbox: list[tuple[float, Any]] = []
         self.meas = self.plant.measure()
+        self.t_meas = 0.0
         self.cmd: Command | None = None
         self.t0 = time.monotonic()
         self.injected = False
@@ -183,6 +184,7 @@ class _Vehicle:
     # --------------------------------------------------------------- physics
     def control_tick(self) -> None:
         self.meas = self.plant.measure()
+        self.t_meas = self.plant.t
         if self.mode is Px4Mode.OFFBOARD and self.sp_R is not None:
             self.cmd = self.ctrl.attitude_update(
                 self.meas, self.sp_R, self.sp_thrust_n, self.sp_omega_b
@@ -239,9 +241,11 @@ class _Vehicle:
                 continue
             x = self.plant.true_state()
             if mid == ml.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
+                # the controller-tick measurement (noise drawn there), stamped when taken
                 p = vec_enu_to_ned(self.meas.position_w)
                 v = vec_enu_to_ned(self.meas.velocity_w)
-                msg = self.conn.mav.local_position_ned_encode(boot_ms, *p, *v)
+                stamp = int(self.t_meas * 1000.0)
+                msg = self.conn.mav.local_position_ned_encode(stamp, *p, *v)
             else:
                 q = quat_flu_enu_to_frd_ned(x.quat_wb)
                 w = vec_flu_to_frd(x.omega_b)
@@ -249,11 +253,12 @@ class _Vehicle:
             self.outbox.append((due, msg))
         if bad:
             self.injected = True
-            self.conn.write(b"\xfd\x10not-a-mavlink-frame\x00" + bytes(range(200)))
             nan = float("nan")
             self.conn.mav.local_position_ned_send(boot_ms, nan, 0.0, 0.0, 0.0, 0.0, 0.0)
             self.conn.mav.local_position_ned_send(boot_ms, 1.0e9, 0.0, -1.0, 0.0, 0.0, 0.0)
             self.conn.mav.attitude_quaternion_send(boot_ms, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            # garbage last: a stray frame start can swallow the bytes that follow it
+            self.conn.write(b"\xfd\x10not-a-mavlink-frame\x00" + bytes(range(200)))
             self.event("injected", "malformed bytes and out-of-range telemetry sent")
         if self.outbox and self.outbox[0][0] <= time.monotonic():
             keep = []

@@ -1,0 +1,121 @@
+"""`l1track offboard` against `l1track sitl` as two processes over loopback UDP (127.0.0.1):
+tracking close to `l1track fly`, a telemetry drop-out fails safe within the stated limit,
+malformed and out-of-range messages are counted and ignored, both processes stop by themselves.
+
+The sitl vehicle is l1track's own test vehicle, not PX4 (docs/offboard.md)."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("pymavlink", reason="offboard/sitl need the mavlink extra")
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+TIMEOUT_S = 120.0  # both processes have their own bounds (--duration, --wait, --idle-exit)
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(SRC) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _fly_pair(sitl_args: list[str], offboard_args: list[str]) -> tuple[dict, dict, int, str]:
+    port = _free_port()
+    cli = [sys.executable, "-m", "l1track.cli"]
+    sitl_cmd = [*cli, "sitl", "--listen", f"udpin:127.0.0.1:{port}", "--duration", "90"]
+    sitl = subprocess.Popen(
+        [*sitl_cmd, "--json", *sitl_args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=_env(),
+    )
+    try:
+        off = subprocess.run(
+            [
+                *cli,
+                "offboard",
+                "--connect",
+                f"udpout:127.0.0.1:{port}",
+                "--set-offboard",
+                "--json",
+                "--wait",
+                "60",
+                *offboard_args,
+            ],
+            capture_output=True,
+            text=True,
+            env=_env(),
+            timeout=TIMEOUT_S,
+            check=False,
+        )
+        s_out, s_err = sitl.communicate(timeout=30.0)  # idle exit 3 s after offboard stops
+    finally:
+        if sitl.poll() is None:
+            sitl.kill()
+            sitl.wait()
+    assert sitl.returncode == 0, s_err
+    assert off.stdout.strip(), off.stderr
+    return json.loads(off.stdout), json.loads(s_out), off.returncode, off.stderr + s_err
+
+
+def test_circle_tracks_like_fly_and_reports_timing():
+    from l1track.engine.simulate import simulate
+    from l1track.trajectories.library import Circle
+
+    duration = 10.0  # RMSE window [7, 10] s, as `fly --duration 10`
+    off, sitl, code, err = _fly_pair([], ["--omega", "1.5", "--duration", str(duration)])
+    assert code == 0, err
+    fly = simulate(Circle(omega_rad_s=1.5), duration_s=duration)
+    ratio = off["rmse_m"] / fly.rmse_m
+    print(
+        f"\nRMSE offboard {off['rmse_m']:.4f} m, fly {fly.rmse_m:.4f} m, ratio {ratio:.3f}; "
+        f"period mean {1e3 * off['period_s']['mean']:.3f} ms, jitter (std) "
+        f"{1e3 * off['period_jitter_s']:.3f} ms, max {1e3 * off['period_s']['max']:.1f} ms; "
+        f"telemetry age mean {1e3 * off['telemetry_age_s']['mean']:.2f} ms, max "
+        f"{1e3 * off['telemetry_age_s']['max']:.2f} ms; sitl max lag "
+        f"{1e3 * sitl['max_lag_s']:.2f} ms, clock slips {sitl['clock_slips']}"
+    )
+    assert off["rmse_window_s"] == list(fly.window_s)
+    # the issue's acceptance: within 25 % of fly (delays of a few ms over UDP + telemetry phase)
+    assert abs(ratio - 1.0) <= 0.25
+    assert off["ticks"] == round(duration / 0.01) + 1
+    assert off["messages_rejected"] == {} and sitl["messages_rejected"] == {}
+    events = [e["event"] for e in sitl["events"]]
+    assert events == ["HOLD", "OFFBOARD", "HOLD"]  # the end of the flight hands back to HOLD
+    assert "switched to HOLD" in off["line"]
+
+
+def test_dropout_fails_safe_and_bad_messages_are_counted_and_ignored():
+    off, sitl, code, err = _fly_pair(
+        ["--dropout-at", "2.5", "--dropout-s", "0.5", "--inject-bad-at", "1.0"],
+        ["--omega", "1.0", "--duration", "10", "--inject-bad-at", "0.5"],
+    )
+    assert code == 1, err  # a failsafe ends with exit code 1
+    assert off["reason"] == "stale_telemetry"
+    assert "FAILSAFE" in off["line"] and "telemetry" in off["line"]
+    assert "FAILSAFE" in err  # the one line on stderr
+    # detected within the stated limit: age beyond 0.25 s, by at most one controller period
+    # (10 ms) plus scheduling slack on a shared machine (20 ms)
+    assert 0.25 < off["telemetry_age_s_at_failsafe"] <= 0.25 + 0.01 + 0.02
+    # malformed and out-of-range: counted, ignored, neither side stopped
+    assert sum(off["messages_rejected"].values()) >= 3, off["messages_rejected"]
+    assert off["messages_rejected"].get("local_position_ned", 0) >= 2
+    assert off["messages_rejected"].get("attitude_quaternion", 0) >= 1
+    assert sitl["messages_rejected"].get("set_attitude_target", 0) == 2
+    assert sum(sitl["messages_rejected"].values()) >= 3, sitl["messages_rejected"]
+    assert sitl["final_mode"] == "HOLD"
