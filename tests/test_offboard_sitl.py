@@ -119,3 +119,62 @@ def test_dropout_fails_safe_and_bad_messages_are_counted_and_ignored():
     assert sitl["messages_rejected"].get("set_attitude_target", 0) == 2
     assert sum(sitl["messages_rejected"].values()) >= 3, sitl["messages_rejected"]
     assert sitl["final_mode"] == "HOLD"
+
+
+def test_bad_flags_are_refused_in_one_line_without_output(tmp_path, capsys):
+    from l1track.cli import main
+
+    out = tmp_path / "never"
+    for flags, field in [
+        (["--hover-throttle", "1.5"], "hover_throttle"),
+        (["--stale", "0"], "stale_s"),
+        (["--max-tilt", "95"], "max_tilt_rad"),
+    ]:
+        code = main(["offboard", "--connect", "udpout:127.0.0.1:9", "--out", str(out), *flags])
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and field in err and len(err.splitlines()) == 1, err
+    assert not out.exists()  # no partial output folder on refused input
+    assert main(["sitl", "--listen", "udpin:127.0.0.1:9", "--offboard-loss", "0"]) == 2
+    assert "offboard_loss_s" in capsys.readouterr().err
+
+
+def test_no_vehicle_ends_in_bounded_time_with_one_line(capsys):
+    from l1track.cli import main
+
+    port = _free_port()  # nobody listens there
+    code = main(["offboard", "--connect", f"udpout:127.0.0.1:{port}", "--wait", "1", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 1
+    assert json.loads(out)["reason"] == "no_vehicle"
+    assert (
+        err.strip()
+        == f"offboard: not flown: no vehicle heartbeat on udpout:127.0.0.1:{port} in 1 s"
+    )
+
+
+def test_help_documents_every_flag_with_units():
+    r = subprocess.run(
+        [sys.executable, "-m", "l1track.cli", "offboard", "--help"],
+        capture_output=True,
+        text=True,
+        env=_env(),
+        check=True,
+    )
+    text = " ".join(r.stdout.split("options:", 1)[1].split())  # the flag list, not usage
+    for flag, unit in [
+        ("--omega", "[rad/s]"),
+        ("--duration", "[s]"),
+        ("--hover-throttle", "[0..1]"),
+        ("--telemetry-hz", "[Hz]"),
+        ("--stale", "[s]"),
+        ("--max-error", "[m]"),
+        ("--max-tilt", "[deg]"),
+        ("--preamble", "[s]"),
+        ("--wait", "[s]"),
+        ("--inject-bad-at", "[s]"),
+        ("--settle", "[s]"),
+    ]:
+        i = text.index(flag + " ")
+        assert unit in text[i : text.find(" --", i + len(flag) + 1)], flag
+    for flag in ("--arm", "--set-offboard", "--connect", "--planned-rate", "--json", "--out"):
+        assert flag in text

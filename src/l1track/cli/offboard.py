@@ -243,7 +243,6 @@ def _cmd_offboard(args: argparse.Namespace) -> int:
     _need_pymavlink("offboard")
     cfg, ctrl = _config(args)
     ctrl = _with_feedforward(ctrl, args.feedforward, cfg)
-    out = _writable_dir(args.out) if args.out else None
     duration = args.duration if args.duration is not None else cfg.flight.duration_s
     if args.trajectory == "circle":
         traj: Any = Circle(omega_rad_s=args.omega)
@@ -280,6 +279,7 @@ def _cmd_offboard(args: argparse.Namespace) -> int:
         target_system=args.target_system,
         inject_bad_at_s=args.inject_bad_at,
     )
+    out = _writable_dir(args.out) if args.out else None  # only once every input is valid
     res = run_offboard(traj, ctrl, cfg.vehicle, opts)
     summary = {
         "controller": ctrl.kind.value,

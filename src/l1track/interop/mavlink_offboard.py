@@ -20,6 +20,16 @@ The loop (``docs/offboard.md``):
    backstop if the mode command is lost. One line on stderr says why.
 
 pymavlink is imported lazily (extra ``l1track[mavlink]``).
+
+Example:
+    >>> from l1track.interop.mavlink_offboard import OffboardOptions
+    >>> opt = OffboardOptions(connect="udpin:0.0.0.0:14540", set_offboard=True)
+    >>> opt.stale_s, opt.max_error_m, opt.arm
+    (0.25, 1.0, False)
+    >>> OffboardOptions(connect="udpin:0.0.0.0:14540", stale_s=5.0)
+    Traceback (most recent call last):
+    ...
+    l1track.validation.ConfigError: stale_s = 5.0: must be in [0.02, 2]
 """
 
 from __future__ import annotations
@@ -425,6 +435,9 @@ def run_offboard(
     t_start_wall = time.monotonic()
 
     def finish(reason: EndReason, message: str, extra: dict[str, Any]) -> OffboardResult:
+        if "line" not in extra:  # ended before the flight: nothing was flown, nothing to hold
+            extra = {**extra, "line": f"offboard: not flown: {message}"}
+            say(extra["line"])
         arrays = {k: np.asarray(v, dtype=float) for k, v in log.items()}
         summary = _summary(reason, message, arrays, trajectory, opt, Ts, tel, extra)
         summary["wall_s"] = time.monotonic() - t_start_wall

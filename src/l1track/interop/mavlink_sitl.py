@@ -19,6 +19,12 @@ be tested end to end over UDP without a PX4 binary:
 
 The vehicle starts airborne, armed and in HOLD (as after a take-off). Malformed or
 out-of-range messages are counted and ignored.
+
+Example:
+    >>> from l1track.interop.mavlink_sitl import SitlOptions
+    >>> opt = SitlOptions(listen="udpin:127.0.0.1:14540", dropout_at_s=3.0)
+    >>> opt.offboard_loss_s, opt.dropout_s, opt.telemetry_hz
+    (0.5, 0.5, 100.0)
 """
 
 from __future__ import annotations
