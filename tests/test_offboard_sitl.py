@@ -105,6 +105,11 @@ def test_dropout_fails_safe_and_bad_messages_are_counted_and_ignored():
         ["--dropout-at", "2.5", "--dropout-s", "0.5", "--inject-bad-at", "1.0"],
         ["--omega", "1.0", "--duration", "10", "--inject-bad-at", "0.5"],
     )
+    print(
+        f"\ndrop-out: {off['line']}; telemetry age at the failsafe "
+        f"{1e3 * off['telemetry_age_s_at_failsafe']:.1f} ms (limit 250 ms); rejected: offboard "
+        f"{off['messages_rejected']}, sitl {sitl['messages_rejected']}"
+    )
     assert code == 1, err  # a failsafe ends with exit code 1
     assert off["reason"] == "stale_telemetry"
     assert "FAILSAFE" in off["line"] and "telemetry" in off["line"]
@@ -178,3 +183,99 @@ def test_help_documents_every_flag_with_units():
         assert unit in text[i : text.find(" --", i + len(flag) + 1)], flag
     for flag in ("--arm", "--set-offboard", "--connect", "--planned-rate", "--json", "--out"):
         assert flag in text
+
+
+def _start_pair(port: int, sitl_args: list[str], offboard_args: list[str]):
+    cli = [sys.executable, "-m", "l1track.cli"]
+    sitl_cmd = [*cli, "sitl", "--listen", f"udpin:127.0.0.1:{port}", "--duration", "90"]
+    sitl = subprocess.Popen(
+        [*sitl_cmd, "--json", *sitl_args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=_env(),
+    )
+    off_cmd = [*cli, "offboard", "--connect", f"udpout:127.0.0.1:{port}", "--set-offboard"]
+    off = subprocess.Popen(
+        [*off_cmd, "--json", "--wait", "60", *offboard_args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=_env(),
+    )
+    return sitl, off
+
+
+def _wait_for_line(proc, needle: str, timeout_s: float) -> list[str]:
+    """stderr lines of ``proc`` up to the first one containing ``needle`` (bounded)."""
+    import selectors
+    import time
+
+    sel = selectors.DefaultSelector()
+    sel.register(proc.stderr, selectors.EVENT_READ)
+    lines: list[str] = []
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if sel.select(timeout=0.5):
+            line = proc.stderr.readline()
+            lines.append(line)
+            if needle in line:
+                return lines
+    raise AssertionError(f"no {needle!r} in {timeout_s} s: {lines}")
+
+
+@pytest.mark.slow
+def test_ctrl_c_holds_and_killed_offboard_trips_the_vehicles_offboard_loss():
+    import signal
+    import time
+
+    # Ctrl-C (SIGINT) on offboard: stop, ask for HOLD, say why, exit 1
+    port = _free_port()
+    sitl, off = _start_pair(port, [], ["--omega", "1.0", "--duration", "30"])
+    try:
+        _wait_for_line(sitl, "OFFBOARD", 60.0)
+        time.sleep(1.0)
+        off.send_signal(signal.SIGINT)
+        o_out, o_err = off.communicate(timeout=15.0)
+        s_out, _ = sitl.communicate(timeout=30.0)
+    finally:
+        for p in (sitl, off):
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    res = json.loads(o_out)
+    assert off.returncode == 1 and res["reason"] == "interrupted"
+    assert "FAILSAFE" in o_err and "interrupted (Ctrl-C)" in o_err
+    assert [e["why"] for e in json.loads(s_out)["events"]][-1] == "DO_SET_MODE"  # our HOLD
+
+    # offboard killed outright: the vehicle's own offboard-loss failsafe holds
+    port = _free_port()
+    sitl, off = _start_pair(port, ["--offboard-loss", "0.5"], ["--duration", "30"])
+    try:
+        _wait_for_line(sitl, "OFFBOARD", 60.0)
+        time.sleep(1.0)
+        t_kill = time.monotonic()
+        off.kill()
+        off.wait()
+        lines = _wait_for_line(sitl, "offboard loss", 5.0)
+        dt = time.monotonic() - t_kill
+        s_out, _ = sitl.communicate(timeout=30.0)
+    finally:
+        for p in (sitl, off):
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    assert any("HOLD" in line for line in lines)
+    assert dt < 0.5 + 0.5  # loss timeout plus the pipe and scheduling on a shared machine
+    assert json.loads(s_out)["final_mode"] == "HOLD"
+
+
+@pytest.mark.slow
+def test_position_error_beyond_the_limit_fails_safe():
+    # Baseline on Circle 1.5 rad/s tracks to about 0.11 m: a 0.05 m limit must trip
+    off, sitl, code, err = _fly_pair(
+        [], ["--omega", "1.5", "--duration", "10", "--max-error", "0.05"]
+    )
+    assert code == 1 and off["reason"] == "position_error", err
+    assert "position error" in off["line"] and "limit 0.05 m" in off["line"]
+    assert sitl["final_mode"] == "HOLD"

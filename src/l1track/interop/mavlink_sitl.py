@@ -175,6 +175,8 @@ class _Vehicle:
     def event(self, what: str, why: str) -> None:
         self.events.append({"t_s": round(self.now(), 4), "event": what, "why": why})
         print(f"sitl: t = {self.now():.2f} s: {what} ({why})", file=sys.stderr, flush=True)
+        if what in ("HOLD", "OFFBOARD") and hasattr(self, "conn"):
+            self.heartbeat()  # announce a mode change at once, not at the next 1 Hz beat
 
     def enter_hold(self, why: str) -> None:
         self.mode = Px4Mode.HOLD
