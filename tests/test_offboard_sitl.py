@@ -279,3 +279,18 @@ def test_position_error_beyond_the_limit_fails_safe():
     assert code == 1 and off["reason"] == "position_error", err
     assert "position error" in off["line"] and "limit 0.05 m" in off["line"]
     assert sitl["final_mode"] == "HOLD"
+
+
+@pytest.mark.slow
+def test_odometry_telemetry_tracks_like_fly():
+    from l1track.engine.simulate import simulate
+    from l1track.trajectories.library import Circle
+
+    off, sitl, code, err = _fly_pair(
+        ["--odometry"], ["--odometry", "--omega", "1.5", "--duration", "10"]
+    )
+    assert code == 0, err
+    ratio = off["rmse_m"] / simulate(Circle(omega_rad_s=1.5), duration_s=10.0).rmse_m
+    print(f"\nODOMETRY: RMSE ratio to fly {ratio:.3f}")
+    assert abs(ratio - 1.0) <= 0.25  # as with LOCAL_POSITION_NED + ATTITUDE_QUATERNION
+    assert off["messages_rejected"] == {} and sitl["messages_rejected"] == {}

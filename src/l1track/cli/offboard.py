@@ -130,6 +130,11 @@ def register(sub: Any) -> None:
         help="switch the vehicle to OFFBOARD after the preamble (off: wait for the pilot)",
     )
     p.add_argument(
+        "--odometry",
+        action="store_true",
+        help="ask for ODOMETRY instead of LOCAL_POSITION_NED + ATTITUDE_QUATERNION",
+    )
+    p.add_argument(
         "--no-age-compensation",
         action="store_true",
         help="use telemetry positions as they are (default: predict forward by velocity x age)",
@@ -215,6 +220,11 @@ def register(sub: Any) -> None:
         metavar="S",
         help="test fault: send malformed/out-of-range telemetry this long after OFFBOARD [s]",
     )
+    s.add_argument(
+        "--odometry",
+        action="store_true",
+        help="stream ODOMETRY instead of LOCAL_POSITION_NED + ATTITUDE_QUATERNION",
+    )
     s.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     s.set_defaults(func=_cmd_sitl)
 
@@ -276,6 +286,7 @@ def _cmd_offboard(args: argparse.Namespace) -> int:
         set_offboard=args.set_offboard,
         planned_rate_ff=args.planned_rate,
         age_compensation=not args.no_age_compensation,
+        odometry=args.odometry,
         target_system=args.target_system,
         inject_bad_at_s=args.inject_bad_at,
     )
@@ -329,6 +340,7 @@ def _cmd_sitl(args: argparse.Namespace) -> int:
         dropout_at_s=args.dropout_at,
         dropout_s=args.dropout_s,
         inject_bad_at_s=args.inject_bad_at,
+        odometry=args.odometry,
     )
     res = run_sitl(cfg.vehicle, ctrl, opts)
     if args.json:

@@ -57,6 +57,7 @@ from l1track.interop.frames import (
 from l1track.interop.px4 import (
     TYPEMASK_BODY_RATES_IGNORE,
     Px4Mode,
+    load_mavutil,
     mode_of,
 )
 from l1track.math.so3 import log_so3, quat_to_rot
@@ -77,6 +78,8 @@ POSITION_LIMIT_M = 1.0e4
 VELOCITY_LIMIT_M_S = 100.0
 QUAT_NORM_TOLERANCE = 1.0e-2
 RATE_LIMIT_RAD_S = 50.0
+FRAME_LOCAL_NED = 1  # MAV_FRAME_LOCAL_NED
+FRAME_BODY_FRD = 12  # MAV_FRAME_BODY_FRD
 
 
 class EndReason(enum.Enum):
@@ -116,6 +119,8 @@ class OffboardOptions:
             setpoint) as feed-forward; otherwise type_mask marks the body rates ignored.
         age_compensation: predict the position forward by velocity x its age (from the
             vehicle's time stamp, see :meth:`TelemetryFilter._sample_time`).
+        odometry: ask for ODOMETRY instead of LOCAL_POSITION_NED + ATTITUDE_QUATERNION
+            (all three are read whenever they arrive).
         target_system: MAVLink system id of the vehicle (0: the first heartbeat's).
         inject_bad_at_s: test option: at this flight time send malformed bytes and an
             out-of-range SET_ATTITUDE_TARGET (the vehicle must ignore them) [s]; None: never.
@@ -135,6 +140,7 @@ class OffboardOptions:
     set_offboard: bool = False
     planned_rate_ff: bool = False
     age_compensation: bool = True
+    odometry: bool = False
     target_system: int = 0
     inject_bad_at_s: float | None = None  # [s]
 
@@ -255,8 +261,41 @@ class TelemetryFilter:
             self.quat_wb = quat_frd_ned_to_flu_enu(q)
             self.omega_b = vec_frd_to_flu(w)
             self.t_att = now
+        elif kind == "ODOMETRY":
+            self._odometry(msg, now)
         elif kind == "COMMAND_ACK":
             self.acks[int(msg.command)] = int(msg.result)
+
+    def _odometry(self, msg: Any, now: float) -> None:
+        """ODOMETRY in MAV_FRAME_LOCAL_NED; velocity in the child frame (BODY_FRD or NED)."""
+        p = np.array([msg.x, msg.y, msg.z], dtype=float)
+        q = np.array(msg.q, dtype=float)
+        v = np.array([msg.vx, msg.vy, msg.vz], dtype=float)
+        w = np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed], dtype=float)
+        ok = (
+            msg.frame_id == FRAME_LOCAL_NED
+            and msg.child_frame_id in (FRAME_BODY_FRD, FRAME_LOCAL_NED)
+            and np.isfinite(p).all()
+            and np.abs(p).max() < POSITION_LIMIT_M
+            and np.isfinite(q).all()
+            and abs(float(np.linalg.norm(q)) - 1.0) < QUAT_NORM_TOLERANCE
+            and np.isfinite(v).all()
+            and np.abs(v).max() < VELOCITY_LIMIT_M_S
+            and np.isfinite(w).all()
+            and np.abs(w).max() < RATE_LIMIT_RAD_S
+        )
+        if not ok:
+            self._reject("odometry")
+            return
+        if msg.child_frame_id == FRAME_BODY_FRD:
+            R_ned_frd = quat_to_rot(np.array([q[1], q[2], q[3], q[0]]) / np.linalg.norm(q))
+            v = R_ned_frd @ v
+        self.position_w = vec_ned_to_enu(p)
+        self.velocity_w = vec_ned_to_enu(v)
+        self.quat_wb = quat_frd_ned_to_flu_enu(q)
+        self.omega_b = vec_frd_to_flu(w)
+        self.t_pos = self.t_att = now
+        self.t_pos_sample = self._sample_time(float(msg.time_usec) * 1.0e-6, now)
 
     def _sample_time(self, t_boot_s: float, now: float) -> float:
         """When a sample stamped ``t_boot_s`` on the vehicle's clock was taken, on ours.
@@ -294,8 +333,7 @@ class _Link:
     """The MAVLink connection and the loop's clock."""
 
     def __init__(self, url: str, target_system: int) -> None:
-        from pymavlink import mavutil
-
+        mavutil = load_mavutil()
         self.mavutil = mavutil
         self.conn = mavutil.mavlink_connection(
             url, source_system=245, source_component=191, autoreconnect=False
@@ -453,7 +491,11 @@ def run_offboard(
             EndReason.NO_VEHICLE, f"no vehicle heartbeat on {opt.connect} in {opt.wait_s:g} s", {}
         )
     interval_us = 1.0e6 / opt.telemetry_hz
-    for msg_id in (mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION):
+    if opt.odometry:
+        wanted: tuple[int, ...] = (mav.MAVLINK_MSG_ID_ODOMETRY,)
+    else:
+        wanted = (mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION)
+    for msg_id in wanted:
         link.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, float(msg_id), interval_us)
     while tel.age(time.monotonic()) > opt.stale_s and time.monotonic() < end:
         link.pump(time.monotonic() + 0.05)

@@ -50,7 +50,12 @@ from l1track.interop.frames import (
     vec_flu_to_frd,
     vec_frd_to_flu,
 )
-from l1track.interop.px4 import TYPEMASK_BODY_RATES_IGNORE, Px4Mode, custom_mode
+from l1track.interop.px4 import (
+    TYPEMASK_BODY_RATES_IGNORE,
+    Px4Mode,
+    custom_mode,
+    load_mavutil,
+)
 from l1track.math.so3 import quat_to_rot
 from l1track.trajectories import kernels as tk
 from l1track.trajectories.library import Hover
@@ -87,6 +92,8 @@ class SitlOptions:
         dropout_s: length of the drop-out [s].
         inject_bad_at_s: test fault: at this time after the first OFFBOARD switch, send
             malformed bytes and out-of-range telemetry (None: never) [s].
+        odometry: stream ODOMETRY (local NED, velocity in body FRD) instead of
+            LOCAL_POSITION_NED + ATTITUDE_QUATERNION.
     """
 
     listen: str
@@ -102,6 +109,7 @@ class SitlOptions:
     dropout_at_s: float | None = None  # [s]
     dropout_s: float = 0.5  # [s]
     inject_bad_at_s: float | None = None  # [s]
+    odometry: bool = False
 
     def __post_init__(self) -> None:
         c = Collector()
@@ -131,8 +139,7 @@ class SitlResult:
 
 class _Vehicle:
     def __init__(self, vehicle: Vehicle, controller: ControllerConfig, opt: SitlOptions) -> None:
-        from pymavlink import mavutil
-
+        mavutil = load_mavutil()
         self.mavlink = mavutil.mavlink
         self.opt = opt
         self.conn = mavutil.mavlink_connection(
@@ -155,10 +162,12 @@ class _Vehicle:
         self.t_sp = -math.inf  # wall time of the last valid setpoint
         self.t_msg: float | None = None  # wall time of the last message from the GCS
         self.t_offboard: float | None = None  # wall time of the first OFFBOARD switch
-        self.interval = {
-            self.mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 1.0 / opt.telemetry_hz,
-            self.mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 1.0 / opt.telemetry_hz,
-        }
+        ml = self.mavlink
+        if opt.odometry:
+            ids: tuple[int, ...] = (ml.MAVLINK_MSG_ID_ODOMETRY,)
+        else:
+            ids = (ml.MAVLINK_MSG_ID_LOCAL_POSITION_NED, ml.MAVLINK_MSG_ID_ATTITUDE_QUATERNION)
+        self.interval = dict.fromkeys(ids, 1.0 / opt.telemetry_hz)
         self.next_send = dict.fromkeys(self.interval, 0.0)
         self.outbox: list[tuple[float, Any]] = []
         self.meas = self.plant.measure()
@@ -254,10 +263,20 @@ class _Vehicle:
                 v = vec_enu_to_ned(self.meas.velocity_w)
                 stamp = int(self.t_meas * 1000.0)
                 msg = self.conn.mav.local_position_ned_encode(stamp, *p, *v)
-            else:
+            elif mid == ml.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
                 q = quat_flu_enu_to_frd_ned(x.quat_wb)
                 w = vec_flu_to_frd(x.omega_b)
                 msg = self.conn.mav.attitude_quaternion_encode(boot_ms, *q, *w)
+            else:  # ODOMETRY: local NED pose, velocity in the child frame BODY_FRD
+                q = quat_flu_enu_to_frd_ned(x.quat_wb)
+                R_ned_frd = quat_to_rot(np.array([q[1], q[2], q[3], q[0]]))
+                p = vec_enu_to_ned(self.meas.position_w)
+                v_frd = R_ned_frd.T @ vec_enu_to_ned(self.meas.velocity_w)
+                w = vec_flu_to_frd(x.omega_b)
+                nan21 = [float("nan")] * 21
+                msg = self.conn.mav.odometry_encode(
+                    int(self.t_meas * 1.0e6), 1, 12, *p, q, *v_frd, *w, nan21, nan21
+                )
             self.outbox.append((due, msg))
         if bad:
             self.injected = True

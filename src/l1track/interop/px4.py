@@ -12,6 +12,8 @@ Example:
 from __future__ import annotations
 
 import enum
+import os
+from typing import Any
 
 __all__ = [
     "MAIN_AUTO",
@@ -20,6 +22,7 @@ __all__ = [
     "TYPEMASK_BODY_RATES_IGNORE",
     "Px4Mode",
     "custom_mode",
+    "load_mavutil",
     "mode_of",
 ]
 
@@ -62,3 +65,16 @@ def mode_of(custom: int) -> Px4Mode:
     if main == MAIN_POSCTL:
         return Px4Mode.POSITION
     return Px4Mode.OTHER
+
+
+def load_mavutil() -> Any:
+    """pymavlink's ``mavutil`` on MAVLink 2 with the ``common`` dialect (what PX4 speaks).
+
+    pymavlink chooses the wire protocol from the ``MAVLINK20`` environment variable; it is set
+    here (if unset) because ODOMETRY and SET_ATTITUDE_TARGET's extensions are MAVLink 2 only.
+    """
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavutil
+
+    mavutil.set_dialect("common")
+    return mavutil
