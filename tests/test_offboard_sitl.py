@@ -100,10 +100,10 @@ def test_circle_tracks_like_fly_and_reports_timing():
     assert "switched to HOLD" in off["line"]
 
 
-def test_dropout_fails_safe_and_bad_messages_are_counted_and_ignored():
+def test_dropout_fails_safe_and_bad_messages_are_counted_and_ignored(tmp_path):
     off, sitl, code, err = _fly_pair(
         ["--dropout-at", "2.5", "--dropout-s", "0.5", "--inject-bad-at", "1.0"],
-        ["--omega", "1.0", "--duration", "10", "--inject-bad-at", "0.5"],
+        ["--omega", "1.0", "--duration", "10", "--inject-bad-at", "0.5", "--out", str(tmp_path)],
     )
     print(
         f"\ndrop-out: {off['line']}; telemetry age at the failsafe "
@@ -124,6 +124,13 @@ def test_dropout_fails_safe_and_bad_messages_are_counted_and_ignored():
     assert sitl["messages_rejected"].get("set_attitude_target", 0) == 2
     assert sum(sitl["messages_rejected"].values()) >= 3, sitl["messages_rejected"]
     assert sitl["final_mode"] == "HOLD"
+    # the log up to the failsafe, in the library's result format, with the flight plots
+    from l1track.engine.results import FlightResult
+
+    flight = FlightResult.load(tmp_path / "flight.npz")
+    assert flight.status.value == "crashed" and len(flight.histories) == off["ticks"]
+    assert flight.histories.position_w.shape == (off["ticks"], 3)
+    assert (tmp_path / "offboard.npz").exists() and off["figures"]
 
 
 def test_bad_flags_are_refused_in_one_line_without_output(tmp_path, capsys):

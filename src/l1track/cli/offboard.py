@@ -300,8 +300,15 @@ def _cmd_offboard(args: argparse.Namespace) -> int:
         **res.summary,
     }
     if out is not None:
+        from l1track.plain import to_plain
+        from l1track.plotting.flight import save_flight_figures
+
         res.save(out)
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        flight = res.flight_result({"controller": to_plain(ctrl), "vehicle": to_plain(cfg.vehicle)})
+        if len(flight.histories):
+            flight.save(out / "flight.npz")  # the library's result: same RMSE and plots as fly
+            summary["figures"] = [str(p) for p in save_flight_figures(flight, out)]
     if args.json:
         print(json.dumps(summary))
     else:

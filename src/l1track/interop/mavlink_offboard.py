@@ -187,6 +187,78 @@ class OffboardResult:
         (folder / "summary.json").write_text(json.dumps(self.summary, indent=2) + "\n")
         return [folder / "offboard.npz", folder / "summary.json"]
 
+    def flight_result(self, config: dict[str, Any]) -> Any:
+        """The log as the library's :class:`~l1track.engine.results.FlightResult`.
+
+        ``position_w``/``velocity_w`` hold the *telemetry* (offboard cannot see the true state),
+        the controller columns come from the controller state at each tick, rotor columns are
+        NaN (the autopilot's). Any early end is ``crashed`` (the result has no "aborted"
+        status): the reason is :attr:`reason`. So ``save`` + the flight plots apply as for
+        ``fly``.
+        """
+        from l1track.control import step as st
+        from l1track.engine.results import (
+            COLUMNS,
+            CrashReason,
+            FlightResult,
+            FlightStatus,
+            Histories,
+        )
+
+        lg = self.log
+        n = int(lg["t_s"].size)
+        width = max(i + w for i, w in COLUMNS.values())
+        data = np.full((n, width), np.nan)
+
+        def put(name: str, values: np.ndarray) -> None:
+            i, w = COLUMNS[name]
+            data[:, i : i + w] = np.asarray(values, dtype=float).reshape(n, w)
+
+        if n:
+            put("t_s", lg["t_s"])
+            put("position_w", lg["position_w"])
+            put("velocity_w", lg["velocity_w"])
+            put("quat_wb", lg["quat_wb"])
+            put("omega_b", lg["omega_b"])
+            put("position_ref_w", lg["reference_w"])
+            put("velocity_ref_w", lg["velocity_ref_w"])
+            put("acceleration_ref_w", lg["acceleration_ref_w"])
+            put("error_norm_m", lg["error_m"])
+            cs = lg["controller_state"]
+            for f in st.CONTROLLER_STATE.fields:
+                if f.name in COLUMNS and COLUMNS[f.name][1] == f.width:
+                    put(f.name, cs[:, f.start : f.start + f.width])
+            R = np.array([quat_to_rot(np.ascontiguousarray(q)) for q in lg["quat_wb"]])
+            put("tilt_rad", np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0)))
+        crash = {
+            EndReason.COMPLETED: CrashReason.NONE,
+            EndReason.POSITION_ERROR: CrashReason.POSITION_ERROR,
+            EndReason.TILT: CrashReason.LOSS_OF_CONTROL,
+            EndReason.NON_FINITE_COMMAND: CrashReason.NON_FINITE,
+        }.get(self.reason, CrashReason.NONE)
+        status = FlightStatus.COMPLETED if self.reason is EndReason.COMPLETED else (
+            FlightStatus.NON_FINITE if crash is CrashReason.NON_FINITE else FlightStatus.CRASHED
+        )  # fmt: skip
+        s = self.summary
+        window = s["rmse_window_s"]
+        return FlightResult(
+            status=status,
+            crash_reason=crash,
+            t_end_s=float(lg["t_s"][-1]) if n else 0.0,
+            rmse_m=float("nan") if s["rmse_m"] is None else float(s["rmse_m"]),
+            max_error_m=float(s["max_error_m"] or 0.0),
+            saturation_fraction=float("nan"),
+            limited_fraction=float(np.mean(cs[:, st.S_LIMITED] > 0.5)) if n else 0.0,
+            fallback_events=int(np.sum(cs[:, st.S_FALLBACK] > 0.5)) if n else 0,
+            max_tilt_rad=float(np.nanmax(data[:, COLUMNS["tilt_rad"][0]])) if n else 0.0,
+            steps=n,
+            wall_s=float(s.get("wall_s", 0.0)),
+            window_s=(float(window[0]), float(window[1])),
+            seed=0,
+            config={**config, "source": "offboard", "offboard": {"reason": self.reason.value}},
+            histories=Histories(data=data),
+        )
+
 
 class TelemetryFilter:
     """Newest plausible telemetry in l1track's frames, with arrival times and rejections."""
@@ -468,6 +540,10 @@ def run_offboard(
             "omega_ff_frd",
             "period_s",
             "telemetry_age_s",
+            "omega_b",
+            "velocity_ref_w",
+            "acceleration_ref_w",
+            "controller_state",
         )
     }
     t_start_wall = time.monotonic()
@@ -632,6 +708,10 @@ def run_offboard(
             log["omega_ff_frd"].append(w_ff)
             log["period_s"].append(now - last_wall)
             log["telemetry_age_s"].append(age)
+            log["omega_b"].append(meas.omega_b.copy())
+            log["velocity_ref_w"].append(row[tk.REF_VEL : tk.REF_VEL + 3].copy())
+            log["acceleration_ref_w"].append(row[tk.REF_ACC : tk.REF_ACC + 3].copy())
+            log["controller_state"].append(cmd.state)
             last_wall = now
     except KeyboardInterrupt:
         reason, message = EndReason.INTERRUPTED, "interrupted (Ctrl-C)"
