@@ -305,7 +305,10 @@ def _cmd_offboard(args: argparse.Namespace) -> int:
 
         res.save(out)
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        flight = res.flight_result({"controller": to_plain(ctrl), "vehicle": to_plain(cfg.vehicle)})
+        tr = {"type": f"{args.trajectory} (offboard)", "omega_rad_s": summary["omega"]}
+        flight = res.flight_result(
+            {"controller": to_plain(ctrl), "vehicle": to_plain(cfg.vehicle), "trajectory": tr}
+        )
         if len(flight.histories):
             flight.save(out / "flight.npz")  # the library's result: same RMSE and plots as fly
             summary["figures"] = [str(p) for p in save_flight_figures(flight, out)]
