@@ -1,6 +1,7 @@
 """Design quantities of the L1 adaptive position controller (paper Sec. V, eqs. (21), (27)-(29)).
 
-Everything here is in SI units and follows the project's reading of the paper (docs/paper-notes.md §2-5):
+Everything here is in SI units and follows the project's reading of the paper
+(docs/paper-notes.md §2-5):
 
 - Extended state ``x_e = [x_i, p, v]`` (9,), with ``x_i`` the integral of the position error (m s),
   ``p`` the position (m) and ``v`` the velocity (m/s).
