@@ -20,6 +20,7 @@ LAYER = {
     "experiments": 4,
     "io": 5,
     "plotting": 5,
+    "interop": 4,
     "cli": 6,
 }
 

@@ -1,0 +1,1 @@
+"""Bridges to other simulators (layer 4). Optional dependencies are imported lazily."""
