@@ -10,6 +10,9 @@ RotorPy's parameter files (``rotorpy/vehicles/hummingbird_params.py`` and
   ``c_q = c_Dx`` (the vertical ``c_Dz`` differs only by the factor RotorPy gives);
 - reaction torque per thrust ``k_m / k_eta``; arm length ``|r_i|``; motor time constant ``tau_m``.
 
+``tests/test_interop_rotorpy.py`` checks these copies against the installed RotorPy's files
+(through ``l1track.interop.rotorpy.vehicle_from_quad_params``) and fails if they drift.
+
 The Crazyflie's published principal moments (1.43, 1.43, 2.89) x 1e-5 kg m^2 violate the triangle
 inequality by 1 %; the preset uses J_zz = J_xx + J_yy = 2.86e-5 (the physical limit).
 
