@@ -109,6 +109,16 @@ def _add_fly(sub: Any) -> None:
     p.add_argument("--unsafe", action="store_true", help="fly even if the stability checks fail")
     p.add_argument("--out", metavar="DIR", help="write flight.npz, summary.json and PNG plots")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--plant",
+        choices=["l1track", "rotorpy"],
+        default="l1track",
+        help="simulator flown: l1track's engine, or RotorPy's Multirotor with its "
+        "aerodynamics (extra l1track[rotorpy]; see 'l1track compare-rotorpy')",
+    )
+    from l1track.cli.rotorpy import add_fly_rotorpy_flags
+
+    add_fly_rotorpy_flags(p)
     p.set_defaults(func=_cmd_fly)
 
 
@@ -230,6 +240,11 @@ def _cmd_fly(args: argparse.Namespace) -> int:
                 f"fly: stability checks failed ({names}); run 'l1track check' "
                 "for details or pass --unsafe"
             )
+    from l1track.cli.rotorpy import fly_in_rotorpy, refuse_rotorpy_flags
+
+    if args.plant == "rotorpy":
+        return fly_in_rotorpy(args, cfg, ctrl, traj, duration, seed)
+    refuse_rotorpy_flags(args)
     noise = Noise.mocap() if args.noise == "mocap" else cfg.noise
     res = simulate(
         traj,

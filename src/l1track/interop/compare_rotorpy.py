@@ -1,0 +1,175 @@
+"""RotorPy's SE3Control (stock gains) against l1track's Baseline and Adaptive, in RotorPy's plant.
+
+Every flight is RotorPy's ``Multirotor`` with its aerodynamics on, ``cmd_motor_speeds``, at the
+same ``sim_rate`` (500 Hz, so l1track's 500 Hz rate loop runs once per step), from the same start
+(on the reference, level, rotors at hover). l1track's controllers run the paper's Table I gains
+on the vehicle's RotorPy parameters (converted by
+:func:`~l1track.interop.rotorpy.vehicle_from_quad_params`). Conditions:
+
+- ``calm``: no wind;
+- ``wind3``: RotorPy's ``ConstantWind`` 3 m/s along world x;
+- ``mass+30``: the plant's mass +30 %, unknown to every controller (each keeps the nominal
+  ``quad_params``).
+
+RotorPy's Dryden turbulence needs PyTorch (``rotorpy.wind.dryden_utils`` imports it); without it
+the turbulence rows are left out and the table says so. No noise is on, so one flight per row.
+
+Example:
+    >>> from l1track.interop.compare_rotorpy import grid
+    >>> [c.label for c in grid(quick=True)][:2]
+    ['hummingbird hover calm', 'hummingbird circle-2 calm']
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from l1track.control.config import ControllerConfig, ControllerKind
+from l1track.interop import rotorpy as rp
+from l1track.trajectories.library import Circle, Eight, Hover
+
+__all__ = ["CONDITIONS", "Case", "CaseResult", "grid", "markdown_table", "run_case"]
+
+CONDITIONS: tuple[str, ...] = ("calm", "wind3", "mass+30")
+SIM_RATE_HZ = 500.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class Case:
+    """One row: vehicle, trajectory ('hover', 'circle-W', 'eight-W' with W in rad/s), condition.
+
+    Attributes:
+        duration_s: flight length [s]; the RMSE window is the last ``duration_s - steady_s``.
+    """
+
+    vehicle: str
+    trajectory: str
+    condition: str
+    duration_s: float
+
+    @property
+    def label(self) -> str:
+        """'vehicle trajectory condition'."""
+        return f"{self.vehicle} {self.trajectory} {self.condition}"
+
+
+@dataclass(frozen=True, kw_only=True)
+class CaseResult:
+    """RMSE [m] of each controller on one case (None: the flight did not complete)."""
+
+    case: Case
+    rmse_m: dict[str, float | None]
+
+    def ratio(self, name: str) -> float | None:
+        """RMSE of ``name`` over SE3's (None when either is missing)."""
+        a, b = self.rmse_m.get(name), self.rmse_m.get("se3")
+        return None if a is None or b is None or b <= 0.0 else a / b
+
+
+def _trajectory(name: str) -> Any:
+    if name == "hover":
+        return Hover()
+    kind, w = name.split("-")
+    omega = float(w)
+    if kind == "circle":
+        return Circle(omega_rad_s=omega, hover_s=0.5, ramp_s=1.5)
+    return Eight(omega_rad_s=omega, hover_s=0.5, ramp_s=1.5)
+
+
+def grid(*, quick: bool = False, vehicles: tuple[str, ...] = ("hummingbird",)) -> list[Case]:
+    """The cases: quick = hover and Circle 2 in calm and wind, 3 s flights (for CI)."""
+    trajs: tuple[str, ...]
+    conds: tuple[str, ...]
+    if quick:
+        trajs, conds, dur = ("hover", "circle-2"), ("calm", "wind3"), 3.0
+    else:
+        trajs = ("hover", "circle-1", "circle-2", "circle-3", "circle-4", "eight-1", "eight-2")
+        conds, dur = CONDITIONS, 10.0
+    return [
+        Case(vehicle=v, trajectory=t, condition=c, duration_s=dur)
+        for v in vehicles
+        for t in trajs
+        for c in conds
+    ]
+
+
+def run_case(case: Case, *, sim_rate: float = SIM_RATE_HZ) -> CaseResult:
+    """Fly SE3, Baseline and Adaptive on one case in RotorPy's plant."""
+    from rotorpy.controllers.quadrotor_control import SE3Control
+
+    nominal = rp.load_quad_params(case.vehicle)
+    plant = dict(nominal)
+    if case.condition == "mass+30":
+        plant["mass"] = 1.3 * nominal["mass"]
+    wind_model = "constant" if case.condition == "wind3" else "none"
+    traj = _trajectory(case.trajectory)
+    steady = float(getattr(traj, "steady_start_s", 0.0))
+    window = (min(steady + 1.0, case.duration_s), case.duration_s)
+    controllers: dict[str, Any] = {
+        "se3": SE3Control(nominal),
+        "baseline": rp.L1TrackControl(nominal, ControllerConfig(), sim_rate=sim_rate),
+        "adaptive": rp.L1TrackControl(
+            nominal, ControllerConfig(kind=ControllerKind.ADAPTIVE), sim_rate=sim_rate
+        ),
+    }
+    out: dict[str, float | None] = {}
+    for name, ctrl in controllers.items():
+        f = rp.fly_rotorpy(
+            traj,
+            quad_params=plant,
+            controller=ctrl,
+            duration_s=case.duration_s,
+            sim_rate=sim_rate,
+            wind=rp.make_wind(wind_model, (3.0, 0.0, 0.0)),
+            window_s=window,
+        )
+        out[name] = f.summary["rmse_m"]
+    return CaseResult(case=case, rmse_m=out)
+
+
+def turbulence_available() -> bool:
+    """RotorPy's Dryden model imports PyTorch; True when it loads."""
+    try:
+        importlib.import_module("rotorpy.wind.dryden_winds")
+    except ImportError:
+        return False
+    return True
+
+
+def _fmt(x: float | None, digits: int = 4) -> str:
+    return "n/a" if x is None else f"{x:.{digits}f}"
+
+
+def geometric_mean(values: list[float]) -> float | None:
+    """Geometric mean of positive values (None if empty)."""
+    v = [x for x in values if x is not None and x > 0.0]
+    return math.exp(float(np.mean(np.log(v)))) if v else None
+
+
+def markdown_table(results: list[CaseResult]) -> str:
+    """The table: RMSE [m] per controller and the ratio to SE3 per row, geometric means last."""
+    lines = [
+        "| vehicle | trajectory | condition | SE3 RMSE [m] | Baseline [m] | Baseline/SE3 "
+        "| Adaptive [m] | Adaptive/SE3 | Adaptive/Baseline |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        c = r.case
+        a, b = r.rmse_m.get("adaptive"), r.rmse_m.get("baseline")
+        ab = None if a is None or b is None or b <= 0 else a / b
+        lines.append(
+            f"| {c.vehicle} | {c.trajectory} | {c.condition} | {_fmt(r.rmse_m.get('se3'))} "
+            f"| {_fmt(b)} | {_fmt(r.ratio('baseline'), 2)} | {_fmt(a)} "
+            f"| {_fmt(r.ratio('adaptive'), 2)} | {_fmt(ab, 2)} |"
+        )
+    gb = geometric_mean([x for r in results if (x := r.ratio("baseline")) is not None])
+    ga = geometric_mean([x for r in results if (x := r.ratio("adaptive")) is not None])
+    lines.append(
+        f"| geometric mean | | | | | {_fmt(gb, 2)} | | {_fmt(ga, 2)} | |",
+    )
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,96 @@
+"""``fly --plant rotorpy`` and ``compare-rotorpy``."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytest.importorskip("rotorpy", reason="RotorPy is the optional extra l1track[rotorpy]")
+
+from l1track.cli import main
+from l1track.interop import compare_rotorpy as cr
+
+FLY_KEYS = {
+    "status",
+    "crashed",
+    "crash_reason",
+    "t_end_s",
+    "rmse_m",
+    "max_error_m",
+    "saturation_fraction",
+    "limited_fraction",
+    "fallback_events",
+    "max_tilt_deg",
+    "steps",
+    "wall_s",
+    "steps_per_second",
+    "rmse_window_s",
+    "seed",
+    "controller",
+    "trajectory",
+    "omega",
+    "duration_s",
+}
+
+
+def _fly(capsys, *extra):
+    rc = main(["fly", "--json", "--vehicle", "hummingbird", "--controller", "adaptive", *extra])
+    out = capsys.readouterr().out
+    return rc, json.loads(out)
+
+
+def test_fly_plant_rotorpy_prints_fly_keys_and_flies_in_wind(capsys):
+    """2.5 s of hover in RotorPy with a 2 m/s constant wind: completes, fly's keys."""
+    rc, s = _fly(
+        capsys,
+        "--plant",
+        "rotorpy",
+        "--duration",
+        "2.5",
+        "--trajectory",
+        "hover",
+        "--wind",
+        "constant",
+        "--wind-velocity",
+        "2",
+        "0",
+        "0",
+    )
+    _, ref = _fly(capsys, "--duration", "2.5", "--trajectory", "hover")
+    assert rc == 0
+    assert set(s) >= set(ref) - {"feedforward"} >= FLY_KEYS - {"feedforward"}
+    assert s["status"] == "completed" and s["plant"] == "rotorpy" and s["wind"] == "constant"
+    # the integrator holds the hover against 2 m/s of wind: 5 cm is loose (measured ~1 cm)
+    assert s["rmse_m"] < 0.05, s
+
+
+def test_rotorpy_flags_without_the_plant_are_refused(capsys):
+    assert main(["fly", "--wind", "constant"]) == 2
+    assert "fly: --wind needs --plant rotorpy" in capsys.readouterr().err
+
+
+def test_bad_sim_rate_exits_2_with_one_line(capsys):
+    rc = main(["fly", "--plant", "rotorpy", "--vehicle", "hummingbird", "--sim-rate", "750"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "\n" not in err and "sim_rate = 750" in err
+
+
+def test_comparison_case_and_table():
+    """One 1 s hover case: three controllers fly and the table states the ratio to SE3."""
+    res = cr.run_case(
+        cr.Case(vehicle="hummingbird", trajectory="hover", condition="wind3", duration_s=1.2)
+    )
+    assert set(res.rmse_m) == {"se3", "baseline", "adaptive"}
+    assert all(v is not None for v in res.rmse_m.values())
+    table = cr.markdown_table([res])
+    assert "Adaptive/SE3" in table and f"{res.ratio('adaptive'):.2f}" in table
+
+
+@pytest.mark.slow
+def test_compare_rotorpy_quick_writes_table_and_figure(tmp_path, capsys):
+    assert main(["compare-rotorpy", "--quick", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "table.md").read_text().count("| hummingbird |") == 4
+    assert (tmp_path / "ratios.png").stat().st_size > 1000
+    rows = json.loads((tmp_path / "results.json").read_text())["rows"]
+    assert all(r["adaptive_over_se3"] is not None for r in rows)
