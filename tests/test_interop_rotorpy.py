@@ -192,3 +192,21 @@ def test_mocap_flight_in_rotorpy():
         window_s=(0.0, 1.5),
     )
     assert f.summary["status"] == "completed" and f.summary["rmse_m"] < 0.02, f.summary
+
+
+def test_hub_damping_is_rotorpys_moment_from_hub_airspeed():
+    """RotorPy's body moment from a body rate at hover rotor speed, no airspeed, is -D omega.
+
+    The moment is linear in omega (rotor drag of omega x r; translational lift is quadratic
+    and 1e-9 smaller at 0.1 rad/s), so rtol 1e-6.
+    """
+    veh = rp.vehicle_from_quad_params(QP, hub_damping=True)
+    d = np.asarray(veh.aero.angular_damping_n_m_s)
+    mr = Multirotor(QP)
+    w_h = np.full(4, veh.hover_speed_rad_s)
+    _, m0 = mr.compute_body_wrench(np.zeros(3), w_h, np.zeros(3))
+    for axis in range(3):
+        om = np.zeros(3)
+        om[axis] = 0.1
+        _, m = mr.compute_body_wrench(om, w_h, np.zeros(3))
+        np.testing.assert_allclose(m - m0, -d * om, rtol=1e-6, atol=1e-12)

@@ -162,7 +162,14 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     out = _writable_dir(args.out) if args.out else None
     vehicles = tuple(args.vehicle or ["hummingbird"])
-    results = [cr.run_case(c) for c in cr.grid(quick=args.quick, vehicles=vehicles)]
+    import sys
+
+    results = []
+    for case in cr.grid(quick=args.quick, vehicles=vehicles):
+        res = cr.run_case(case)
+        results.append(res)
+        rm = " ".join(f"{k} {'n/a' if v is None else f'{v:.4f}'}" for k, v in res.rmse_m.items())
+        print(f"{case.label}: RMSE [m] {rm}", file=sys.stderr, flush=True)  # progress
     table = cr.markdown_table(results)
     note = (
         ""

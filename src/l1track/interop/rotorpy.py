@@ -188,7 +188,9 @@ def reference_row_from_flat(flat: Mapping[str, Any], out: np.ndarray | None = No
     return row
 
 
-def vehicle_from_quad_params(quad_params: Mapping[str, Any], name: str = "rotorpy") -> Vehicle:
+def vehicle_from_quad_params(
+    quad_params: Mapping[str, Any], name: str = "rotorpy", *, hub_damping: bool = False
+) -> Vehicle:
     """RotorPy ``quad_params`` -> l1track :class:`Vehicle`, where the models overlap.
 
     Rotor drag ``-k_d w_i v_b`` (horizontal) and ``-k_z w_i v_z`` per rotor become A = diag(4 k_d
@@ -196,6 +198,11 @@ def vehicle_from_quad_params(quad_params: Mapping[str, Any], name: str = "rotorp
     isotropic ``c_q = c_Dx``. Not carried over (l1track's plant lacks them): the hub-airspeed part
     of rotor drag (omega x r, an angular damping), translational lift ``k_h``, flapping ``k_flap``,
     the anisotropic ``c_Dz``, products of inertia.
+
+    ``hub_damping=True`` adds the angular damping that part gives at hover rotor speed: a body
+    rate moves each hub at omega x r, and the rotor drag of that airspeed is a moment
+    ``D = w_h diag(k_z sum y_i^2, k_z sum x_i^2, k_d sum (x_i^2 + y_i^2))`` [N m s] (about
+    6.3e-3 and 6.5e-3 for the Hummingbird), as l1track's constant ``angular_damping_n_m_s``.
     """
     qp = quad_params
     if int(qp["num_rotors"]) != 4:
@@ -227,9 +234,16 @@ def vehicle_from_quad_params(quad_params: Mapping[str, Any], name: str = "rotorp
             rotor_drag_n_s_per_m=(4 * k_d * wh, 4 * k_d * wh, 4 * k_z * wh),
             rotor_drag_scales_with_speed=True,
             quadratic_drag_n_s2_per_m2=float(qp.get("c_Dx", 0.0)),
-            angular_damping_n_m_s=(0.0, 0.0, 0.0),
+            angular_damping_n_m_s=_hub_damping(qp, wh) if hub_damping else (0.0, 0.0, 0.0),
         ),
     )
+
+
+def _hub_damping(qp: Mapping[str, Any], wh: float) -> tuple[float, float, float]:
+    r = np.array([np.asarray(v, dtype=float) for v in qp["rotor_pos"].values()])
+    k_d, k_z = float(qp.get("k_d", 0.0)), float(qp.get("k_z", 0.0))
+    sx, sy = float(np.sum(r[:, 0] ** 2)), float(np.sum(r[:, 1] ** 2))
+    return (k_z * wh * sy, k_z * wh * sx, k_d * wh * (sx + sy))
 
 
 def quad_params_from_vehicle(vehicle: Vehicle) -> dict[str, Any]:
