@@ -144,7 +144,8 @@ def register(sub: Any) -> None:
         "compare-rotorpy",
         help="RotorPy's SE3Control vs l1track Baseline and Adaptive, in RotorPy's plant",
     )
-    p.add_argument("--quick", action="store_true", help="4 short cases (about a minute)")
+    p.add_argument("--quick", action="store_true", help="4 short cases (a few minutes)")
+    p.add_argument("--full", action="store_true", help="add Eight 1-2, 10 s flights (slow)")
     p.add_argument(
         "--vehicle",
         action="append",
@@ -165,7 +166,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     import sys
 
     results = []
-    for case in cr.grid(quick=args.quick, vehicles=vehicles):
+    for case in cr.grid(quick=args.quick, full=args.full, vehicles=vehicles):
         res = cr.run_case(case)
         results.append(res)
         rm = " ".join(f"{k} {'n/a' if v is None else f'{v:.4f}'}" for k, v in res.rmse_m.items())

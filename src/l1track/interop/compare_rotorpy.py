@@ -17,7 +17,7 @@ the turbulence rows are left out and the table says so. No noise is on, so one f
 Example:
     >>> from l1track.interop.compare_rotorpy import grid
     >>> [c.label for c in grid(quick=True)][:2]
-    ['hummingbird hover calm', 'hummingbird circle-2 calm']
+    ['hummingbird hover calm', 'hummingbird hover wind3']
 """
 
 from __future__ import annotations
@@ -81,15 +81,22 @@ def _trajectory(name: str) -> Any:
     return Eight(omega_rad_s=omega, hover_s=0.5, ramp_s=1.5)
 
 
-def grid(*, quick: bool = False, vehicles: tuple[str, ...] = ("hummingbird",)) -> list[Case]:
-    """The cases: quick = hover and Circle 2 in calm and wind, 3 s flights (for CI)."""
-    trajs: tuple[str, ...]
-    conds: tuple[str, ...]
+def grid(
+    *, quick: bool = False, full: bool = False, vehicles: tuple[str, ...] = ("hummingbird",)
+) -> list[Case]:
+    """The cases.
+
+    Default: hover and Circle 1-4 in every condition, 8 s flights (RotorPy runs about 150-250
+    steps/s at 500 Hz, so about 20 min for the Hummingbird). ``full`` adds Eight 1-2 and flies
+    10 s; ``quick`` is hover and Circle 2, calm and wind, 3 s (for CI).
+    """
+    trajs: tuple[str, ...] = ("hover", "circle-1", "circle-2", "circle-3", "circle-4")
+    conds: tuple[str, ...] = CONDITIONS
+    dur = 8.0
     if quick:
         trajs, conds, dur = ("hover", "circle-2"), ("calm", "wind3"), 3.0
-    else:
-        trajs = ("hover", "circle-1", "circle-2", "circle-3", "circle-4", "eight-1", "eight-2")
-        conds, dur = CONDITIONS, 10.0
+    elif full:
+        trajs, dur = (*trajs, "eight-1", "eight-2"), 10.0
     return [
         Case(vehicle=v, trajectory=t, condition=c, duration_s=dur)
         for v in vehicles
