@@ -109,6 +109,16 @@ def _add_fly(sub: Any) -> None:
     p.add_argument("--unsafe", action="store_true", help="fly even if the stability checks fail")
     p.add_argument("--out", metavar="DIR", help="write flight.npz, summary.json and PNG plots")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--plant",
+        choices=["l1track", "rotorpy"],
+        default="l1track",
+        help="simulator flown: l1track's engine, or RotorPy's Multirotor with its "
+        "aerodynamics (extra l1track[rotorpy]; see 'l1track compare-rotorpy')",
+    )
+    from l1track.cli.rotorpy import add_fly_rotorpy_flags
+
+    add_fly_rotorpy_flags(p)
     p.set_defaults(func=_cmd_fly)
 
 
@@ -220,6 +230,16 @@ def _cmd_fly(args: argparse.Namespace) -> int:
             raise UsageError("fly: --trajectory waypoints needs --waypoints CSV")
         traj = Waypoints.from_csv(args.waypoints)
     check_assumption2(traj, duration)
+    if args.plant == "rotorpy":
+        from l1track.analysis.design_checks import require_flyable
+        from l1track.cli.rotorpy import fly_in_rotorpy
+
+        if not args.unsafe:
+            require_flyable(cfg.vehicle, ctrl)
+        return fly_in_rotorpy(args, cfg, ctrl, traj, duration, seed)
+    from l1track.cli.rotorpy import refuse_rotorpy_flags
+
+    refuse_rotorpy_flags(args)
     noise = Noise.mocap() if args.noise == "mocap" else cfg.noise
     res = simulate(
         traj,

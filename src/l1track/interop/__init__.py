@@ -1,7 +1,7 @@
-"""l1track's controller talking to autopilots: frame and thrust conversions, MAVLink offboard
-control (``l1track offboard``) and a MAVLink test vehicle flying l1track's plant
-(``l1track sitl``). See ``docs/offboard.md``.
+"""l1track's controller in other loops: RotorPy 3.0's simulator (``interop.rotorpy``,
+``docs/rotorpy.md``), MAVLink offboard control (``l1track offboard``) and a MAVLink test vehicle
+flying l1track's plant (``l1track sitl``, ``docs/offboard.md``).
 
-pymavlink (extra ``l1track[mavlink]``) is imported only by the MAVLink modules;
+Optional dependencies (rotorpy, pymavlink) are imported lazily by the modules that need them;
 :mod:`l1track.interop.frames` needs numpy only.
 """
