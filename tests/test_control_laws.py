@@ -58,7 +58,7 @@ def test_attitude_law_small_angle_gains():
         eta = np.zeros(3)
         eta[axis] = 1e-4
         wc = attitude_law(exp_so3(eta), np.eye(3), K_R, np.zeros(3))
-        # omega_c = -1/2 (tr(K) I - K) eta to first order (docs/paper-notes.md §1b)
+        # omega_c = -1/2 (tr(K) I - K) eta to first order (paper notes §1b)
         np.testing.assert_allclose(wc[axis], -gain * eta[axis], rtol=1e-6)
 
 

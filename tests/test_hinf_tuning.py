@@ -36,7 +36,7 @@ from l1track.analysis.lowfit import (
 from l1track.analysis.weights import TABLE_I_WQ, TABLE_I_WS, makeweight
 
 NORMALISED = GainReading.WEIGHT_NORMALISED
-LAG = first_order_lag(0.1)  # roll/pitch bandwidth of about 10 rad/s (docs/paper-notes.md §1b)
+LAG = first_order_lag(0.1)  # roll/pitch bandwidth of about 10 rad/s (paper notes §1b)
 # Small optimiser budget for tests: one deterministic start, one restart.
 FAST = {"starts": 1, "max_evaluations": 300, "restarts": 1}
 

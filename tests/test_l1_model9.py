@@ -86,7 +86,7 @@ def test_theta_hat_converges_to_true_parameters_under_excitation():
     _, th = fly_model9(gamma_n=3.0, T=60.0)
     # c0 (constant force) converges to 3 %. The drag pair converges only as a combination:
     # the speed varies 1-3 m/s, and once the filter cancels the disturbance the prediction
-    # error that drives c_l and c_q separately is tiny (weak excitation; docs/paper-notes.md §9).
+    # error that drives c_l and c_q separately is tiny (weak excitation; paper notes §9).
     # Their drag force at the mean speed, 2 m/s, must match the truth to 25 %.
     np.testing.assert_allclose(th[:3], C0, rtol=0.03, atol=0.01)
     drag = th[3] * 2.0 + th[4] * 4.0

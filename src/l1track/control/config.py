@@ -45,7 +45,7 @@ class ControllerKind(enum.Enum):
 
 
 class GainUnits(enum.Enum):
-    """How the PID gains are read (docs/paper-notes.md §1; ``docs/decisions.md`` D1).
+    """How the PID gains are read (paper notes §1; ``docs/decisions.md`` D1).
 
     ``WEIGHT_NORMALISED``: the gains act on normalised thrust, u = m g (K e), so the SI gain is
     m g K (K_P in 1/m, K_I in 1/(m s), K_D in s/m). ``SI``: N/m, N/(m s), N s/m.
@@ -187,7 +187,7 @@ class L1Params:
     predictor_gain: float = 10.0
     lyapunov_weight: float = 1.0
     # c_l, c_q may be negative: the position loop also sees the attitude-lag force, which
-    # pushes along the velocity (docs/paper-notes.md §1b); see docs/reproduction.md.
+    # pushes along the velocity (paper notes §1b); see docs/reproduction.md.
     # per unit weight: 5.9 N, 1.96 N s/m, 0.98 N s^2/m^2 on the 1 kg vehicle. c0: 0.6 m g holds
     # a 10 m/s wind on the default vehicle and the Hummingbird (D11); c_l, c_q: the bounds of
     # 1 and 0.2 pinned theta-hat on Eight 2, where Adaptive then lost to Baseline (D3)

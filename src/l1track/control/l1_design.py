@@ -1,7 +1,7 @@
 """Design quantities of the L1 adaptive position controller (paper Sec. V, eqs. (21), (27)-(29)).
 
 Everything here is in SI units and follows the project's reading of the paper
-(docs/paper-notes.md §2-5):
+(paper notes §2-5):
 
 - Extended state ``x_e = [x_i, p, v]`` (9,), with ``x_i`` the integral of the position error (m s),
   ``p`` the position (m) and ``v`` the velocity (m/s).
@@ -183,7 +183,7 @@ def si_gains_from_normalised(
     """Convert weight-normalised position gains to SI gains, ``K_SI = m g K``.
 
     The paper's gains (``K_P = 0.377, K_I = 0.129, K_D = 0.202``) are read as normalised by the
-    weight ``m g`` (docs/paper-notes.md §1, reading (b)).
+    weight ``m g`` (paper notes §1, reading (b)).
 
     Args:
         K: Normalised gain, scalar or (3,): 1/m for K_P, 1/(m s) for K_I, s/m for K_D.
@@ -234,7 +234,7 @@ class ReferenceModel:
     Attributes:
         A_ref: (9, 9) state matrix ``[[0, I, 0], [0, 0, I], [-K_I/m, -K_P/m, -K_D/m]]``.
         B_ref: (9, 9) reference input matrix ``[[-I, 0, 0], [0, 0, 0], [K_P/m, K_D/m, I]]``
-            (first block -I, not -I/m: docs/paper-notes.md §4).
+            (first block -I, not -I/m: paper notes §4).
         B_e: (9, 3) force input matrix ``[0; 0; I/m]``, 1/kg.
         mass_kg: Vehicle mass, kg.
         K_I: Integral gain diagonal (3,), N/(m s).
