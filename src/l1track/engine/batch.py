@@ -34,7 +34,7 @@ import numpy as np
 from l1track.control.config import ControllerConfig
 from l1track.dynamics.disturbances import Disturbances
 from l1track.engine import kernel as kn
-from l1track.engine.options import CrashCriteria, Noise
+from l1track.engine.options import CrashCriteria, Links, Noise
 from l1track.engine.results import FlightResult, FlightStatus
 from l1track.engine.simulate import PreparedFlight, prepare_flight, result_from_summary
 from l1track.trajectories.library import Trajectory
@@ -67,7 +67,8 @@ class BatchSpec:
         vehicles: None (default vehicle), one Vehicle or N.
         controllers: None (default controller), one ControllerConfig or N.
         duration_s: simulated time per flight [s].
-        noise, disturbances, crash: shared options (see :func:`simulate`).
+        noise, disturbances, crash, links: shared options (see
+            :class:`~l1track.engine.simulate.FlightSpec`).
         settle_s: RMSE window start after the steady start [s].
     """
 
@@ -79,6 +80,7 @@ class BatchSpec:
     noise: Noise | None = None
     disturbances: Disturbances | None = None
     crash: CrashCriteria | None = None
+    links: Links | None = None
     settle_s: float = 2.0
 
     def flights(self) -> list[PreparedFlight]:
@@ -104,6 +106,7 @@ class BatchSpec:
                     noise=self.noise,
                     disturbances=self.disturbances,
                     crash=self.crash,
+                    links=self.links,
                     seed=seeds[i],
                     settle_s=self.settle_s,
                 )

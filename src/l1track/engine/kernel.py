@@ -92,9 +92,11 @@ FLIGHT = Layout(
         ("ground_z_m", 1),
         ("window_start_s", 1),  # RMSE window
         ("window_end_s", 1),
+        ("input_delay_steps", 1),  # rotor commands reach the motors this many steps late
+        ("reference_every_ticks", 1),  # the reference is sampled every k controller ticks
     ],
 )
-"""Flight options: timing, measurement, crash criteria, RMSE window."""
+"""Flight options: timing, measurement, crash criteria, RMSE window, links."""
 
 # P = [vehicle | controller | flight]
 P_C0 = V_SIZE
@@ -112,6 +114,8 @@ F_CRASH_ERR = P_F0 + FLIGHT.at("crash_error_m")
 F_GROUND_Z = P_F0 + FLIGHT.at("ground_z_m")
 F_WIN_T0 = P_F0 + FLIGHT.at("window_start_s")
 F_WIN_T1 = P_F0 + FLIGHT.at("window_end_s")
+F_INPUT_DELAY = P_F0 + FLIGHT.at("input_delay_steps")
+F_REF_EVERY = P_F0 + FLIGHT.at("reference_every_ticks")
 
 STATUS_COMPLETED = 0
 STATUS_CRASHED = 1
@@ -357,6 +361,21 @@ def run_flight(
     w_cmd = cs[S_WCMD : S_WCMD + 4]
     env = np.empty(E_SIZE)
     ref = np.empty(REF_SIZE)
+    # the reference streamed at a lower rate and held (ref_c, what the controller sees); the
+    # error is measured against the continuous reference ref
+    ref_every = max(int(P[F_REF_EVERY]), 1)
+    held = ref_every > 1
+    ref_c = np.empty(REF_SIZE) if held else ref
+    # input delay: a ring buffer of the last n_in rotor commands (prefilled with the initial
+    # ones); the plant integrates the command of n_in steps ago
+    n_in = int(P[F_INPUT_DELAY])
+    in_delayed = n_in > 0
+    in_buf = np.empty((max(n_in, 1), 4))
+    for j in range(in_buf.shape[0]):
+        for i in range(4):
+            in_buf[j, i] = w_cmd[i]
+    i_in = 0
+    w_applied = np.empty(4) if in_delayed else w_cmd
     noise = np.zeros(6)
     sig_p = P[F_SIG_P]
     sig_v = P[F_SIG_V]
@@ -398,6 +417,9 @@ def run_flight(
         if to_ctrl == 0:
             to_ctrl = n_ctrl
             eval_reference(tp, table, k, t, ref)
+            if held and k % ref_every == 0:
+                for i in range(REF_SIZE):
+                    ref_c[i] = ref[i]
             if noisy:
                 for i in range(6):
                     noise[i] = np.random.standard_normal()  # noqa: NPY002
@@ -422,7 +444,7 @@ def run_flight(
             for i in range(4):
                 meas[Y_QUAT + i] = x[X_QUAT + i]
             summary[M_FALLBACK] += position_attitude_update(
-                cp, cs, meas, ref, cwork, mats, l1m, decoupled
+                cp, cs, meas, ref_c, cwork, mats, l1m, decoupled
             )
             summary[M_NCTRL] += 1.0
             summary[M_NLIMITED] += cs[S_LIMITED]
@@ -473,7 +495,14 @@ def run_flight(
         to_rate -= 1
         if env_varies:
             environment_at(t, sched_t, sched_v, env)
-        rk4_step(x, w_cmd, vp, env, dt, work)
+        if in_delayed:
+            for i in range(4):
+                w_applied[i] = in_buf[i_in, i]
+                in_buf[i_in, i] = w_cmd[i]
+            i_in += 1
+            if i_in == n_in:
+                i_in = 0
+        rk4_step(x, w_applied, vp, env, dt, work)
         if not _all_finite(x):
             status = STATUS_NON_FINITE
             reason = REASON_NON_FINITE

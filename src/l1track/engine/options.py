@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from l1track.validation import Collector, check_in_range, check_positive
 
-__all__ = ["CrashCriteria", "Noise"]
+__all__ = ["CrashCriteria", "Links", "Noise"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -63,3 +63,33 @@ class CrashCriteria:
         c.run(check_positive, "crash.tilt_time_s", self.tilt_time_s, allow_zero=True)
         c.run(check_positive, "crash.position_error_max_m", self.position_error_max_m)
         c.raise_if_any()
+
+
+@dataclass(frozen=True, kw_only=True)
+class Links:
+    """The links between controller and vehicle besides the measurement (D10).
+
+    Attributes:
+        input_delay_s: the rotor commands reach the motors this late [s] (0 <= . <= 1),
+            rounded to the nearest physics step: a transport delay on the control input
+            (radio, ESC protocol), on top of the motors' own lag.
+        reference_rate_hz: the reference reaches the controller at this rate and is held
+            between samples, as the paper's ground station streamed waypoints at 20 Hz; must
+            divide the controller rate. None: the reference is evaluated at every controller
+            tick. The RMSE is always measured against the continuous reference.
+    """
+
+    input_delay_s: float = 0.0
+    reference_rate_hz: float | None = None
+
+    def __post_init__(self) -> None:
+        c = Collector()
+        c.run(check_in_range, "links.input_delay_s", self.input_delay_s, 0.0, 1.0)
+        if self.reference_rate_hz is not None:
+            c.run(check_in_range, "links.reference_rate_hz", self.reference_rate_hz, 0.1, 10000.0)
+        c.raise_if_any()
+
+    @classmethod
+    def ground_station(cls) -> Links:
+        """The paper's ground station: waypoints streamed at 20 Hz (paper notes §8)."""
+        return cls(reference_rate_hz=20.0)

@@ -17,7 +17,8 @@ from l1track.control.config import ControllerConfig
 from l1track.control.resolve import ResolvedController, resolve_controller
 from l1track.dynamics import plant as pl
 from l1track.engine import kernel as kn
-from l1track.engine.options import CrashCriteria, Noise
+from l1track.engine.options import CrashCriteria, Links, Noise
+from l1track.validation import ConfigError, FieldProblem
 from l1track.vehicle.geometry import rotor_layout
 from l1track.vehicle.params import GRAVITY_M_S2, Vehicle
 
@@ -60,6 +61,7 @@ def pack_params(
     noise: Noise,
     crash: CrashCriteria,
     window_s: tuple[float, float],
+    links: Links | None = None,
 ) -> np.ndarray:
     """The parameter vector P (kernel.P_SIZE) of one flight.
 
@@ -72,6 +74,19 @@ def pack_params(
         else resolve_controller(controller, vehicle)
     )
     rates = rc.config.rates
+    links = links if links is not None else Links()
+    ref_every = 1
+    if links.reference_rate_hz is not None:
+        ratio = rates.control_hz / links.reference_rate_hz
+        ref_every = round(ratio)
+        if abs(ratio - ref_every) > 1e-9 or ref_every < 1:
+            raise ConfigError(
+                FieldProblem(
+                    "links.reference_rate_hz",
+                    links.reference_rate_hz,
+                    f"must divide the controller rate {rates.control_hz:g} Hz",
+                )
+            )
     flight = kn.FLIGHT.pack(
         {
             "physics_step_s": 1.0 / rates.physics_hz,
@@ -86,6 +101,8 @@ def pack_params(
             "ground_z_m": crash.ground_z_m,
             "window_start_s": window_s[0],
             "window_end_s": window_s[1],
+            "input_delay_steps": round(links.input_delay_s * rates.physics_hz),
+            "reference_every_ticks": ref_every,
         }
     )
     return np.concatenate([vehicle_vector(vehicle), rc.vector(), flight])

@@ -11,7 +11,7 @@ Example:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -21,7 +21,7 @@ from l1track.control.config import ControllerConfig
 from l1track.dynamics.disturbances import Disturbances
 from l1track.dynamics.plant import E_LAMBDA
 from l1track.engine import kernel as kn
-from l1track.engine.options import CrashCriteria, Noise
+from l1track.engine.options import CrashCriteria, Links, Noise
 from l1track.engine.pack import initial_states, pack_params
 from l1track.engine.results import (
     REASON_FROM_CODE,
@@ -55,21 +55,78 @@ class PreparedFlight:
     config: dict[str, Any]
 
 
-def prepare_flight(
-    trajectory: Trajectory,
-    *,
-    vehicle: Vehicle | None = None,
-    controller: ControllerConfig | None = None,
-    duration_s: float = 20.0,
-    noise: Noise | None = None,
-    disturbances: Disturbances | None = None,
-    crash: CrashCriteria | None = None,
-    seed: int = 0,
-    settle_s: float = 2.0,
-    rmse_window_s: tuple[float, float] | None = None,
-    unsafe: bool = False,
-) -> PreparedFlight:
-    """Validate and pack one flight (see :func:`simulate` for the arguments)."""
+@dataclass(frozen=True)
+class FlightSpec:
+    """One flight: the trajectory and every option of :func:`simulate`, in one place.
+
+    ``simulate``, :func:`prepare_flight`, batches and sweeps all build their flights from this
+    dataclass, so the options are declared once.
+
+    Attributes:
+        trajectory: any object with ``sample(t)``; Circle, Eight and Hover compile.
+        vehicle: the plant (default :func:`l1track.vehicle.params.default_vehicle`).
+        controller: gains, limits, rates and the controller kind.
+        duration_s: simulated time [s].
+        noise: motion-capture noise and latency on the fed-back position and velocity.
+        disturbances: wind, control effectiveness, wrench, motor faults (default none).
+        crash: crash criteria (default :class:`CrashCriteria`).
+        links: input delay and the reference stream rate (default none; :class:`Links`).
+        seed: noise seed; the same seed gives the same flight, bit for bit.
+        settle_s: RMSE window starts this long after the trajectory's steady start [s].
+        rmse_window_s: explicit (start, end) RMSE window [s], overriding the default.
+        unsafe: fly a configuration that fails the design checks (Theorem 1; for the adaptive
+            controller also the L1 checks), as ``l1track fly --unsafe`` does.
+
+    Example:
+        >>> from l1track.trajectories.library import Hover
+        >>> FlightSpec(Hover(), duration_s=2.0).prepare().n_steps
+        2000
+    """
+
+    trajectory: Any
+    vehicle: Vehicle | None = None
+    controller: ControllerConfig | None = None
+    duration_s: float = 20.0
+    noise: Noise | None = None
+    disturbances: Disturbances | None = None
+    crash: CrashCriteria | None = None
+    links: Links | None = None
+    seed: int = 0
+    settle_s: float = 2.0
+    rmse_window_s: tuple[float, float] | None = None
+    unsafe: bool = False
+
+    def prepare(self) -> PreparedFlight:
+        """Validate and pack the flight."""
+        return _prepare(self)
+
+
+def spec_from(trajectory: Any, options: dict[str, Any]) -> FlightSpec:
+    """A :class:`FlightSpec` from keyword options; an unknown option is a ConfigError."""
+    known = {f.name for f in fields(FlightSpec)} - {"trajectory"}
+    bad = sorted(set(options) - known)
+    if bad:
+        raise ConfigError(
+            [
+                FieldProblem(k, options[k], f"is not an option (allowed: {sorted(known)})")
+                for k in bad
+            ]
+        )
+    return FlightSpec(trajectory=trajectory, **options)
+
+
+def prepare_flight(trajectory: Any, **options: Any) -> PreparedFlight:
+    """Validate and pack one flight (the options are those of :class:`FlightSpec`)."""
+    return spec_from(trajectory, options).prepare()
+
+
+def _prepare(spec: FlightSpec) -> PreparedFlight:
+    trajectory = spec.trajectory
+    vehicle, controller, noise = spec.vehicle, spec.controller, spec.noise
+    disturbances, crash, links = spec.disturbances, spec.crash, spec.links
+    duration_s, seed, settle_s = spec.duration_s, spec.seed, spec.settle_s
+    rmse_window_s, unsafe = spec.rmse_window_s, spec.unsafe
+    links = links if links is not None else Links()
     vehicle = vehicle if vehicle is not None else default_vehicle()
     controller = controller if controller is not None else ControllerConfig()
     noise = noise if noise is not None else Noise()
@@ -82,6 +139,7 @@ def prepare_flight(
         ("noise", noise, Noise),
         ("disturbances", disturbances, Disturbances),
         ("crash", crash, CrashCriteria),
+        ("links", links, Links),
     ):
         if not isinstance(obj, typ):
             c.add(name, type(obj).__name__, f"must be a {typ.__name__}")
@@ -120,7 +178,7 @@ def prepare_flight(
                 f"must exceed the RMSE window start {window[0]:g} s (steady start + settle)",
             )
         )
-    P = pack_params(vehicle, controller, noise=noise, crash=crash, window_s=window)
+    P = pack_params(vehicle, controller, noise=noise, crash=crash, window_s=window, links=links)
     ctrl_times = np.arange(n_ctrl) / rates.control_hz
     tp, table = kernel_form(trajectory, ctrl_times)
     ref0 = trajectory.sample(0.0)
@@ -142,6 +200,7 @@ def prepare_flight(
         "noise": to_plain(noise),
         "disturbances": to_plain(disturbances),
         "crash": to_plain(crash),
+        "links": to_plain(links),
         "duration_s": float(duration_s),
         "settle_s": float(settle_s),
     }
@@ -159,45 +218,6 @@ def prepare_flight(
         window_s=window,
         config=config,
     )
-
-
-@dataclass(frozen=True)
-class FlightSpec:
-    """One flight to fly later (in a batch, a sweep): the arguments of :func:`simulate`.
-
-    Example:
-        >>> from l1track.trajectories.library import Hover
-        >>> FlightSpec(Hover(), duration_s=2.0).prepare().n_steps
-        2000
-    """
-
-    trajectory: Any
-    vehicle: Vehicle | None = None
-    controller: ControllerConfig | None = None
-    duration_s: float = 20.0
-    noise: Noise | None = None
-    disturbances: Disturbances | None = None
-    crash: CrashCriteria | None = None
-    seed: int = 0
-    settle_s: float = 2.0
-    rmse_window_s: tuple[float, float] | None = None
-    unsafe: bool = False
-
-    def prepare(self) -> PreparedFlight:
-        """Validate and pack the flight (:func:`prepare_flight`)."""
-        return prepare_flight(
-            self.trajectory,
-            vehicle=self.vehicle,
-            controller=self.controller,
-            duration_s=self.duration_s,
-            noise=self.noise,
-            disturbances=self.disturbances,
-            crash=self.crash,
-            seed=self.seed,
-            settle_s=self.settle_s,
-            rmse_window_s=self.rmse_window_s,
-            unsafe=self.unsafe,
-        )
 
 
 def _traj_plain(traj: Any) -> dict[str, Any]:
@@ -238,55 +258,27 @@ def result_from_summary(
 def simulate(
     trajectory: Trajectory,
     *,
-    vehicle: Vehicle | None = None,
-    controller: ControllerConfig | None = None,
-    duration_s: float = 20.0,
-    noise: Noise | None = None,
-    disturbances: Disturbances | None = None,
-    crash: CrashCriteria | None = None,
-    seed: int = 0,
     log: bool = True,
     log_every: int = 1,
-    settle_s: float = 2.0,
-    rmse_window_s: tuple[float, float] | None = None,
-    unsafe: bool = False,
+    **options: Any,
 ) -> FlightResult:
     """Fly ``trajectory`` in closed loop and return the result; never raises for a bad flight.
 
     Args:
         trajectory: any object with ``sample(t)``; Circle, Eight and Hover compile.
-        vehicle: the plant (default :func:`l1track.vehicle.params.default_vehicle`).
-        controller: gains, limits, rates and the controller kind.
-        duration_s: simulated time [s].
-        noise: motion-capture noise on fed-back position and velocity (default none).
-        disturbances: wind, control effectiveness, wrench, motor faults (default none).
-        crash: crash criteria (default :class:`CrashCriteria`).
-        seed: noise seed; the same seed gives the same flight, bit for bit.
         log: keep histories at controller ticks; ``log_every`` ticks per row.
-        settle_s: RMSE window starts this long after the trajectory's steady start [s].
-        rmse_window_s: explicit (start, end) RMSE window [s], overriding the default.
-        unsafe: fly a configuration that fails the design checks (Theorem 1; for the adaptive
-            controller also the L1 checks), as ``l1track fly --unsafe`` does.
+        **options: the options of :class:`FlightSpec`: ``vehicle``, ``controller``,
+            ``duration_s`` (20), ``noise``, ``disturbances``, ``crash``, ``links``, ``seed`` (0),
+            ``settle_s`` (2), ``rmse_window_s``, ``unsafe`` (False).
 
     Returns:
         A :class:`FlightResult`. Bad inputs raise :class:`l1track.validation.ConfigError`
-        before flying; a flight that crashes or goes non-finite ends with a status.
+        before flying (an unknown option too); a flight that crashes or goes non-finite ends
+        with a status.
     """
     if isinstance(log_every, bool) or not isinstance(log_every, int) or log_every < 1:
         raise ConfigError(FieldProblem("log_every", log_every, "must be an integer >= 1"))
-    prep = prepare_flight(
-        trajectory,
-        vehicle=vehicle,
-        controller=controller,
-        duration_s=duration_s,
-        noise=noise,
-        disturbances=disturbances,
-        crash=crash,
-        seed=seed,
-        settle_s=settle_s,
-        rmse_window_s=rmse_window_s,
-        unsafe=unsafe,
-    )
+    prep = prepare_flight(trajectory, **options)
     rows = (prep.n_ctrl + log_every - 1) // log_every if log else 0
     logbuf = np.zeros((rows, kn.L_SIZE))
     summary = np.zeros(kn.M_SIZE)

@@ -32,19 +32,20 @@ Example:
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 
 import numpy as np
 
 from l1track.control.config import ControllerConfig, ControllerKind
 from l1track.dynamics.disturbances import Disturbances
-from l1track.engine.options import CrashCriteria, Noise
+from l1track.engine.options import CrashCriteria, Links, Noise
 from l1track.engine.simulate import simulate
 from l1track.trajectories.library import Hover
 from l1track.validation import Collector, check_in_range
 from l1track.vehicle.params import Vehicle
 
-__all__ = ["DelayMargin", "delay_margin", "diverges"]
+__all__ = ["DelayMargin", "DelayPath", "delay_margin", "diverges"]
 
 PUSH_START_S = 0.5
 PUSH_LENGTH_S = 0.2
@@ -86,21 +87,31 @@ def _push() -> Disturbances:
     )
 
 
+class DelayPath(enum.Enum):
+    """Where the delay sits: on the fed-back measurement or on the control input."""
+
+    MEASUREMENT = "measurement"  # Noise.latency_s: position and velocity arrive late
+    INPUT = "input"  # Links.input_delay_s: rotor commands reach the motors late
+
+
 def diverges(
     latency_s: float,
     *,
     controller: ControllerConfig,
     vehicle: Vehicle | None = None,
     duration_s: float = 20.0,
+    path: DelayPath = DelayPath.MEASUREMENT,
 ) -> bool:
-    """True when the pushed hover with latency ``latency_s`` [s] loses its margin (module doc)."""
+    """True when the pushed hover with delay ``latency_s`` [s] loses its margin (module doc)."""
+    on_input = path is DelayPath.INPUT
     res = simulate(
         Hover(),
         unsafe=True,  # margins are measured past the point of failure
         vehicle=vehicle,
         controller=controller,
         duration_s=duration_s,
-        noise=Noise(latency_s=latency_s),
+        noise=Noise(latency_s=0.0 if on_input else latency_s),
+        links=Links(input_delay_s=latency_s if on_input else 0.0),
         disturbances=_push(),
         crash=CrashCriteria(position_error_max_m=1.0),
         settle_s=0.0,
@@ -128,6 +139,7 @@ def delay_margin(
     scan_step_s: float = 0.01,
     tolerance_s: float = 0.002,
     duration_s: float = 20.0,
+    path: DelayPath = DelayPath.MEASUREMENT,
 ) -> DelayMargin:
     """Bisect the measurement latency [s] at which the pushed hover diverges.
 
@@ -140,6 +152,7 @@ def delay_margin(
         scan_step_s: step of the upward scan from ``lo_s`` [s].
         tolerance_s: stop when the bracket is this narrow [s].
         duration_s: length of each flight [s].
+        path: measurement latency (default) or input delay.
 
     Returns:
         A :class:`DelayMargin`.
@@ -156,7 +169,7 @@ def delay_margin(
     c.raise_if_any()
     ctrl = controller if controller is not None else ControllerConfig(kind=kind)
     flights = 1
-    if diverges(lo_s, controller=ctrl, vehicle=vehicle, duration_s=duration_s):
+    if diverges(lo_s, controller=ctrl, vehicle=vehicle, duration_s=duration_s, path=path):
         if lo_s == 0.0:
             return DelayMargin(
                 kind=ctrl.kind,
@@ -172,7 +185,7 @@ def delay_margin(
     while True:
         hi = min(lo + scan_step_s, hi_s)
         flights += 1
-        if diverges(hi, controller=ctrl, vehicle=vehicle, duration_s=duration_s):
+        if diverges(hi, controller=ctrl, vehicle=vehicle, duration_s=duration_s, path=path):
             break
         if hi >= hi_s:
             raise ValueError(f"no latency up to hi_s = {hi_s} s diverges: no bracket")
@@ -180,7 +193,7 @@ def delay_margin(
     while hi - lo > tolerance_s:
         mid = 0.5 * (lo + hi)
         flights += 1
-        if diverges(mid, controller=ctrl, vehicle=vehicle, duration_s=duration_s):
+        if diverges(mid, controller=ctrl, vehicle=vehicle, duration_s=duration_s, path=path):
             hi = mid
         else:
             lo = mid
