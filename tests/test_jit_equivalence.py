@@ -120,6 +120,7 @@ def test_decoupled_l1_products_give_the_bits_of_the_full_products():
                 mats["G_L"], mats["BeT_P"], cp[st.C_GAMMA : st.C_GAMMA_END], cp[st.C_AF],
                 cp[st.C_TH_LO : st.C_TH_LO_END], cp[st.C_TH_HI : st.C_TH_HI_END], cp[st.C_EPS],
                 1e-3, e, sig, 10, np.empty(L1_WORK_SIZE), decoupled, np.zeros(3),
+                np.zeros(1), np.zeros(3),
             )  # fmt: skip
             states.append((xhat, theta, u_ad, e, sig))
         for a, b in zip(states[0], states[1], strict=True):

@@ -176,3 +176,23 @@ def test_readme_controller_loop_prints_fly_rmse_to_all_digits():
     cfg = ControllerConfig(kind=ControllerKind.ADAPTIVE)
     res = simulate(Circle(omega_rad_s=2.0), controller=cfg, duration_s=9.0)
     assert repr(main(duration_s=9.0)) == repr(res.rmse_m)
+
+
+def test_mass_error_term_estimates_an_unknown_payload_and_is_off_by_default():
+    """Beyond the paper (D17): theta_m a_d in the regressor estimates -dm on Circle 2."""
+    from l1track.control.config import L1Params
+
+    heavy = dataclasses.replace(default_vehicle(), mass_kg=1.3)
+    traj = Circle(omega_rad_s=2.0)
+    on = ControllerConfig(
+        kind=ControllerKind.ADAPTIVE,
+        model_mass_kg=1.0,
+        l1=dataclasses.replace(L1Params(), mass_error_gain=100.0),
+    )
+    off = dataclasses.replace(on, l1=L1Params())
+    r_on = simulate(traj, vehicle=heavy, controller=on, duration_s=20.0)
+    r_off = simulate(traj, vehicle=heavy, controller=off, duration_s=20.0)
+    assert np.all(r_off.histories.mass_error_hat_kg == 0.0)
+    # -0.3 kg within 20 %: the estimate also absorbs part of the attitude-lag force
+    np.testing.assert_allclose(r_on.histories.mass_error_hat_kg[-1], -0.3, rtol=0.2)
+    assert r_on.rmse_m < 0.5 * r_off.rmse_m  # measured 0.10 against 0.30 m (docs D17)

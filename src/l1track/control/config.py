@@ -170,6 +170,11 @@ class L1Params:
             N s^2/m^2. The defaults are 5.9 N, 1.96 N s/m, 0.98 N s^2/m^2 on the 1 kg vehicle.
             theta-hat itself is logged in SI.
         bounds_units: units of the projection bounds.
+        mass_error_gain: Gamma_m of the optional mass-error term of the regressor (beyond the
+            paper, D17), in ``adaptation_gain_units``; 0 (default) leaves the paper's regressor.
+            The term estimates dm [kg] with phi^T theta += dm a_d: the force a wrong model mass
+            leaves when the reference accelerates, which c0, c_l, c_q cannot represent.
+        mass_error_bound: projection bound of dm as a fraction of the model mass [-].
         limit_aware: when the tilt or collective-thrust limit changes the demanded force, the
             predictor is driven by the force actually applied (the difference enters (27) at
             the next tick), so theta-hat does not wind up against its bounds (D12).
@@ -207,6 +212,8 @@ class L1Params:
     )
     bounds_units: GainUnits = GainUnits.WEIGHT_NORMALISED
     limit_aware: bool = False
+    mass_error_gain: float = 0.0
+    mass_error_bound: float = 0.5
     projection_tolerance: float = 0.1
     substeps: int = 10
     speed_range_m_s: float = 4.0
@@ -250,6 +257,8 @@ class L1Params:
             if not isinstance(getattr(self, name), enum_type):
                 allowed = f"must be one of {[u.value for u in enum_type]}"
                 c.add(f"l1.{name}", getattr(self, name), allowed)
+        c.run(check_in_range, "l1.mass_error_gain", self.mass_error_gain, 0.0, 1.0e9)
+        c.run(check_in_range, "l1.mass_error_bound", self.mass_error_bound, 0.0, 10.0, lo_open=True)
         if not isinstance(self.limit_aware, bool):
             c.add("l1.limit_aware", self.limit_aware, "must be true or false")
         c.run(check_positive, "l1.filter_cutoff_rad_s", self.filter_cutoff_rad_s)

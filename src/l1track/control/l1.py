@@ -83,7 +83,7 @@ def regressor_times(v: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
     out[4] = -nv * vw
 
 
-L1_WORK_SIZE = 29
+L1_WORK_SIZE = 30
 """Scratch length :func:`l1_substeps` needs."""
 
 
@@ -133,8 +133,15 @@ def l1_substeps(
     work: np.ndarray,
     decoupled: bool,
     u_extra: np.ndarray,
+    mass_hat: np.ndarray,
+    mass_par: np.ndarray,
 ) -> None:
     """``n_sub`` exact sub-steps of :func:`l1_step` (period ``Ts`` each), ``xe`` and ``r`` held.
+
+    ``mass_hat`` (1) [kg] is the optional mass-error estimate and ``mass_par`` = (Gamma_m,
+    lower, upper) its gain and projection bounds: the regressor gains the term
+    ``mass_hat a_d`` (``a_d = r[6:9]``, the reference acceleration), the force a mass error
+    leaves when the vehicle accelerates (beyond the paper: D17). Gamma_m = 0 turns it off.
 
     ``u_extra`` (3) [N] is added to the predictor's input u_ad + phi^T theta: the part of the
     last applied force that the limits changed, when the controller is limit-aware (zeros
@@ -152,6 +159,9 @@ def l1_substeps(
     drive = work[8:11]
     held = work[11:20]
     nx = work[20:29]
+    ym = work[29:30]
+    mass_on = mass_par[0] > 0.0
+    a_d = r[6:9]
     for i in range(9):
         acc = 0.0
         for j in range(9):
@@ -179,6 +189,12 @@ def l1_substeps(
         for i in range(N_THETA):
             theta[i] = min(max(theta[i] + Ts * gamma[i] * y[i], lo[i]), hi[i])
         regressor_transpose_times(v, theta, sigma_out)
+        if mass_on:
+            ym[0] = a_d[0] * w[0] + a_d[1] * w[1] + a_d[2] * w[2]
+            projection_into(mass_hat, ym, mass_par[1:2], mass_par[2:3], eps, ym)
+            mass_hat[0] = min(max(mass_hat[0] + Ts * mass_par[0] * ym[0], mass_par[1]), mass_par[2])
+            for i in range(3):
+                sigma_out[i] += mass_hat[0] * a_d[i]
         for i in range(3):
             u_ad[i] = a_f * u_ad[i] - (1.0 - a_f) * sigma_out[i]
         for i in range(3):
@@ -261,5 +277,7 @@ def l1_step(
         1,
         work,
         axes_decoupled(Phi, G_Be, BeT_P),
+        np.zeros(3),
+        np.zeros(1),
         np.zeros(3),
     )

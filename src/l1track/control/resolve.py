@@ -73,6 +73,7 @@ class ResolvedController:
         K_P, K_I, K_D: PID gains [N/m, N/(m s), N s/m].
         integrator_limit_m_s: |x_i| clamp per axis [m s] (``integrator_authority`` m g / K_I).
         adaptation_gain: Gamma in SI (theta in N, N s/m, N s^2/m^2; B_e = [0; 0; I/m]).
+        mass_error: (Gamma_m in SI, lower, upper bound [kg]) of the optional mass-error term.
         theta_lower, theta_upper: projection bounds in SI.
         filter_pole: exp(-omega_f Ts / substeps).
         thrust_min_n, thrust_max_n: collective thrust limits of the model [N].
@@ -90,6 +91,7 @@ class ResolvedController:
     K_D: Vec3
     integrator_limit_m_s: Vec3
     adaptation_gain: np.ndarray
+    mass_error: Vec3
     theta_lower: np.ndarray
     theta_upper: np.ndarray
     filter_pole: float
@@ -143,6 +145,7 @@ class ResolvedController:
             "min_thrust_fraction": c.limits.min_thrust_fraction,
             "l1_substeps": c.l1.substeps,
             "limit_aware": 1.0 if c.l1.limit_aware else 0.0,
+            "mass_error": self.mass_error,
         }
         if self.l1 is not None:
             values.update(
@@ -182,11 +185,17 @@ def resolve_controller(
     Tr = dt * rates.steps_per_rate_loop
     KP, KI, KD = config.baseline.si(m)
     l1 = config.l1
-    gamma = _vec(l1.adaptation_gain)
+    gamma_scale = 1.0
     if l1.adaptation_gain_units is AdaptationUnits.WEIGHT_NORMALISED:
-        gamma = gamma * (m * g) ** 2
+        gamma_scale = (m * g) ** 2
     elif l1.adaptation_gain_units is AdaptationUnits.MASS_NORMALISED:
-        gamma = gamma * m**2
+        gamma_scale = m**2
+    gamma = _vec(l1.adaptation_gain) * gamma_scale
+    mass_error = (
+        l1.mass_error_gain * gamma_scale,
+        -l1.mass_error_bound * m,
+        l1.mass_error_bound * m,
+    )
     bound_scale = m * g if l1.bounds_units is GainUnits.WEIGHT_NORMALISED else 1.0
     lo = bound_scale * _vec(l1.theta_lower)
     hi = bound_scale * _vec(l1.theta_upper)
@@ -220,6 +229,7 @@ def resolve_controller(
             config.baseline.integrator_authority * m * g / k if k > 0.0 else 1.0e12 for k in KI
         ),
         adaptation_gain=gamma,
+        mass_error=mass_error,
         theta_lower=lo,
         theta_upper=hi,
         filter_pole=math.exp(-l1.filter_cutoff_rad_s * Ts_sub),

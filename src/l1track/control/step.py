@@ -90,6 +90,7 @@ CONTROLLER = Layout(
         ("min_thrust_fraction", 1),
         ("l1_substeps", 1),
         ("limit_aware", 1),  # 0/1: the predictor sees the limited force (docs/decisions)
+        ("mass_error", 3),  # Gamma_m (0: off), lower, upper bound [kg] of the mass-error term
         ("Phi", N_X * N_X),
         ("G_Be", N_X * 3),
         ("G_Bref", N_X * N_X),
@@ -133,6 +134,7 @@ C_W_MAX = CONTROLLER.at("rotor_speed_max_rad_s")
 C_MIN_THRUST_FRAC = CONTROLLER.at("min_thrust_fraction")
 C_L1_SUB = CONTROLLER.at("l1_substeps")
 C_LIMIT_AWARE = CONTROLLER.at("limit_aware")
+C_MASS, C_MASS_END = CONTROLLER.span("mass_error")
 C_PHI, C_PHI_END = CONTROLLER.span("Phi")
 C_GBE, C_GBE_END = CONTROLLER.span("G_Be")
 C_GBREF, C_GBREF_END = CONTROLLER.span("G_Bref")
@@ -165,6 +167,7 @@ CONTROLLER_STATE = Layout(
         ("attitude_sp_wb", 9),  # planned attitude R_p (row-major)
         ("limit_excess_n", 3),  # limited minus unlimited f_d at the last tick [N]
         ("fallback", 1),  # 0/1: the degenerate-thrust fallback acted at the last tick
+        ("mass_error_hat_kg", 1),  # optional mass-error estimate (D17)
     ],
 )
 S_XI, S_XI_END = CONTROLLER_STATE.span("integrator_m_s")
@@ -189,6 +192,7 @@ S_TAU, S_TAU_END = CONTROLLER_STATE.span("torque_cmd_b")
 S_RSP, S_RSP_END = CONTROLLER_STATE.span("attitude_sp_wb")
 S_EXCESS, S_EXCESS_END = CONTROLLER_STATE.span("limit_excess_n")
 S_FALLBACK = CONTROLLER_STATE.at("fallback")
+S_MHAT, S_MHAT_END = CONTROLLER_STATE.span("mass_error_hat_kg")
 CS_SIZE = CONTROLLER_STATE.size
 
 MEASUREMENT = Layout(
@@ -336,6 +340,8 @@ def position_attitude_update(
             work[W_L1:W_L1_END],
             decoupled,
             cs[S_EXCESS:S_EXCESS_END],
+            cs[S_MHAT:S_MHAT_END],
+            cp[C_MASS:C_MASS_END],
         )
         for i in range(3):
             u[i] += cs[S_UAD + i]

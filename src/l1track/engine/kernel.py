@@ -28,6 +28,7 @@ from l1track.control.step import (
     S_EHAT,
     S_FD,
     S_LIMITED,
+    S_MHAT,
     S_PMEAS,
     S_RI,
     S_SAT_LAST,
@@ -194,6 +195,7 @@ LOG = Layout(
         ("rate_integrator_rad", 3),
         ("torque_cmd_b", 3),
         ("rotor_speed_cmd_rad_s", 4),
+        ("mass_error_hat_kg", 1),
     ],
 )
 """One row per logged controller tick (names of :class:`~l1track.engine.results.Histories`)."""
@@ -226,6 +228,7 @@ L_XHAT = LOG.at("predictor_state")
 L_RI = LOG.at("rate_integrator_rad")
 L_TAU = LOG.at("torque_cmd_b")
 L_WCMD = LOG.at("rotor_speed_cmd_rad_s")
+L_MHAT = LOG.at("mass_error_hat_kg")
 L_SIZE = LOG.size
 
 
@@ -307,6 +310,7 @@ def _log_row(
         row[L_EHAT + i] = cs[S_EHAT + i]
         row[L_XHAT + i] = cs[S_XHAT + i]
     row[L_TC] = cs[S_TC]
+    row[L_MHAT] = cs[S_MHAT]
     row[L_SAT] = cs[S_SAT_LAST]
     row[L_TILT] = tilt
     row[L_ERR] = err

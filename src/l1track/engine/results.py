@@ -221,6 +221,11 @@ class Histories:
         return self._col("rotor_speed_cmd_rad_s")
 
     @property
+    def mass_error_hat_kg(self) -> np.ndarray:
+        """Optional mass-error estimate [kg] (0 unless ``l1.mass_error_gain`` > 0)."""
+        return self._col("mass_error_hat_kg")
+
+    @property
     def R_wb(self) -> np.ndarray:
         """Attitude matrices (N, 3, 3)."""
         from scipy.spatial.transform import Rotation
