@@ -24,7 +24,7 @@ from l1track.analysis.lag_loop import (
     delay_margin,
 )
 from l1track.analysis.stability import Check
-from l1track.control.config import ControllerConfig, ControllerKind, L1Params
+from l1track.control.config import BaselineGains, ControllerConfig, ControllerKind, L1Params
 from l1track.engine.options import Noise
 from l1track.engine.simulate import FlightSpec
 from l1track.experiments.check_grid import (
@@ -178,43 +178,74 @@ def test_check_acceptance_1kg() -> None:
 
 
 def test_check_acceptance_heavy_vehicle_and_wind_flights() -> None:
-    """2.6 kg, slow attitude: today's default fails the lag condition; Gamma_SI = 100 passes and
-    flies a hover and a Circle 1 in 8 m/s wind with rotor-limit share < 5 % (measured 0 %)."""
+    """2.6 kg, slow attitude (issue 10 acceptance, last bullet).
+
+    The earlier default ``L1Params.weight_normalised(20.0)`` (Gamma_SI = (m g)^2 20 = 13,000 on
+    2.6 kg) fails naming the lag condition; the D3 default (Gamma = 100 mass-normalised,
+    Gamma_SI = m^2 100 = 676) passes and flies a hover and a Circle 1 in 8 m/s wind with
+    rotor-limit share < 5 % (the written limit-cycle criterion).
+    """
     v, c = heavy_vehicle(), heavy_controller()
-    default = check_configuration(v, replace(c, kind=ControllerKind.ADAPTIVE))
-    assert [x.name for x in default.failed()] == [Check.ATTITUDE_LAG_MARGIN]
-    good = config_for(100.0, 10.0, vehicle=v, base=c)
-    assert check_configuration(v, good).passed
-    res = fly_many(list(heavy_wind_flights(good)))
+    earlier = replace(c, kind=ControllerKind.ADAPTIVE, l1=L1Params.weight_normalised(20.0))
+    old = check_configuration(v, earlier)
+    assert [x.name for x in old.failed()] == [Check.ATTITUDE_LAG_MARGIN]
+    default = replace(c, kind=ControllerKind.ADAPTIVE)
+    assert default.l1 == L1Params()
+    assert check_configuration(v, default).passed
+    res = fly_many(list(heavy_wind_flights(default)))
     for r in res:
         assert not r.crashed
         assert r.saturation_fraction < 0.05
 
 
 def test_flown_delay_margin_reports_no_margin_for_gamma_n_100() -> None:
-    m = flown_delay_margin(
-        ControllerKind.ADAPTIVE, controller=replace(ADAPTIVE, l1=L1Params.paper()), duration_s=12.0
-    )
+    """Gamma_n = 100 weight-normalised (Gamma_SI 9624) limit-cycles without latency (issue 10).
+
+    ``L1Params.paper()`` is now Gamma_SI = 100 (the literal reading), which has a margin.
+    """
+    gamma_n_100 = replace(ADAPTIVE, l1=L1Params.weight_normalised(100.0))
+    m = flown_delay_margin(ControllerKind.ADAPTIVE, controller=gamma_n_100, duration_s=12.0)
     assert m.unstable_without_latency and m.margin_s == 0.0
 
 
 def test_force_authority_in_newtons() -> None:
-    """Default 1 kg: integrator 0.129 g x 2 m s = 2.53 N < 2.91 N of a 10 m/s wind (WARN);
-    c0 bound 5 N covers it; 14 m/s (5.7 N) exceeds both. 1e-9: arithmetic."""
+    """Force authorities against the drag of a 10 m/s wind (2.91 N) on the 1 kg vehicle.
+
+    D3 default: integrator 0.5 m g = 4.905 N and c0 bound 0.6 m g = 5.886 N both hold it;
+    14 m/s (5.70 N) exceeds the integrator only, 15 m/s (6.54 N) both. The earlier setting
+    (clamp 2 m s x 0.129 m g = 0.258 m g = 2.53 N, c0 5 N) warned at 10 m/s. 1e-9: arithmetic.
+    """
+    w = default_vehicle().mass_kg * G
     r = check_configuration(default_vehicle(), ADAPTIVE)
     integ = r[Check.INTEGRATOR_FORCE_AUTHORITY]
     c0 = r[Check.ADAPTATION_FORCE_AUTHORITY]
-    assert math.isclose(integ.value, 0.129 * G * 2.0, rel_tol=1e-9)
+    assert math.isclose(integ.value, 0.5 * w, rel_tol=1e-9)
     assert math.isclose(integ.threshold, 0.001 * 10 + 0.029 * 100, rel_tol=1e-9)
-    assert integ.advisory and not integ.passed and r.passed
-    assert c0.passed and math.isclose(c0.value, 5.0, rel_tol=1e-9)
-    weak = check_configuration(default_vehicle(), ADAPTIVE, wind_speed_m_s=14.0)
+    assert integ.passed and c0.passed and r.passed
+    assert math.isclose(c0.value, 0.6 * w, rel_tol=1e-9)
+    gusty = check_configuration(default_vehicle(), ADAPTIVE, wind_speed_m_s=14.0)
+    assert [x.name for x in gusty.warnings()] == [Check.INTEGRATOR_FORCE_AUTHORITY]
+    weak = check_configuration(default_vehicle(), ADAPTIVE, wind_speed_m_s=15.0)
     # both authorities are advisory: a wind envelope, not a stability condition
     assert [x.name for x in weak.warnings()] == [
         Check.INTEGRATOR_FORCE_AUTHORITY,
         Check.ADAPTATION_FORCE_AUTHORITY,
     ]
     assert weak.passed
+    earlier = replace(
+        ADAPTIVE,
+        baseline=BaselineGains(integrator_authority=0.258),
+        l1=replace(
+            L1Params.weight_normalised(20.0),
+            theta_lower=(-5 / G,) * 3 + (-1 / G, -0.2 / G),
+            theta_upper=(5 / G,) * 3 + (1 / G, 0.2 / G),
+        ),
+    )
+    old = check_configuration(default_vehicle(), earlier)
+    old_integ = old[Check.INTEGRATOR_FORCE_AUTHORITY]
+    assert math.isclose(old_integ.value, 0.129 * G * 2.0, rel_tol=1e-9)
+    assert old_integ.advisory and not old_integ.passed
+    assert math.isclose(old[Check.ADAPTATION_FORCE_AUTHORITY].value, 5.0, rel_tol=1e-9)
 
 
 @pytest.mark.parametrize("n", [0, 1, 9, 10, 11, 25])

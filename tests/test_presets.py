@@ -16,7 +16,7 @@ from l1track.engine.results import FlightStatus
 from l1track.engine.simulate import simulate
 from l1track.trajectories.library import Circle
 from l1track.validation import ConfigError
-from l1track.vehicle.params import default_vehicle
+from l1track.vehicle.params import GRAVITY_M_S2, default_vehicle
 from l1track.vehicle.presets import PRESETS, preset
 
 
@@ -38,8 +38,11 @@ def test_preset_passes_checks_and_adaptive_beats_baseline_at_speed(name):
 def test_projection_bounds_scale_with_weight():
     rc = resolve_controller(ControllerConfig(), default_vehicle())
     lo, hi = rc.theta_lower, rc.theta_upper
-    # the defaults are 5 N, 1 N s/m, 0.2 N s^2/m^2 on the 1 kg vehicle (to rounding)
-    np.testing.assert_allclose(hi, [5.0, 5.0, 5.0, 1.0, 0.2], rtol=1e-12)
+    # the D3 defaults are 0.6 m g, 0.2 m g s/m, 0.1 m g s^2/m^2: 5.886 N, 1.962 N s/m,
+    # 0.981 N s^2/m^2 on the 1 kg vehicle (rtol 1e-12: one multiplication by m g)
+    w = default_vehicle().mass_kg * GRAVITY_M_S2
+    np.testing.assert_allclose(hi, [0.6 * w] * 3 + [0.2 * w, 0.1 * w], rtol=1e-12)
+    np.testing.assert_allclose(lo, -hi, rtol=1e-12)
     rc_cf = resolve_controller(ControllerConfig(), preset("crazyflie"))
     lo_cf, hi_cf = rc_cf.theta_lower, rc_cf.theta_upper
     np.testing.assert_allclose(hi_cf, 0.03 * hi, rtol=1e-12)
