@@ -5,10 +5,12 @@ Numbers and findings: ``docs/realism.md``.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
-from l1track.control.config import ControllerConfig, ControllerKind
+from l1track.control.config import BaselineGains, ControllerConfig, ControllerKind, L1Params
 from l1track.control.resolve import resolve_controller
 from l1track.dynamics.disturbances import Disturbances
 from l1track.engine.options import Noise
@@ -17,12 +19,28 @@ from l1track.engine.simulate import simulate
 from l1track.experiments.delay_margin import delay_margin, diverges
 from l1track.trajectories.library import Circle, Hover
 from l1track.validation import ConfigError
+from l1track.vehicle.params import GRAVITY_M_S2 as G
 from l1track.vehicle.params import default_vehicle
 
 BASELINE = ControllerConfig()
 ADAPTIVE = ControllerConfig(kind=ControllerKind.ADAPTIVE)
+# The library default before D3 was rewritten, reproduced exactly: Gamma = 20 weight-normalised
+# (Gamma_SI 1,925 on 1 kg), bounds 5 N, 1 N s/m, 0.2 N s^2/m^2 per unit weight, integrator clamp
+# 2 m s (= 0.258 m g / K_I). It flies the 2431fbb reference below bit for bit.
+EARLIER_BASELINE = ControllerConfig(baseline=BaselineGains(integrator_authority=0.258))
+EARLIER_ADAPTIVE = replace(
+    EARLIER_BASELINE,
+    kind=ControllerKind.ADAPTIVE,
+    l1=replace(
+        L1Params.weight_normalised(20.0),
+        theta_lower=(-5 / G,) * 3 + (-1 / G, -0.2 / G),
+        theta_upper=(5 / G,) * 3 + (1 / G, 0.2 / G),
+    ),
+)
 
-# Flown at commit 2431fbb (before latency and payload existed), with this script's flight:
+# Flown at commit 2431fbb (before latency and payload existed) with the library default of that
+# time (EARLIER_ADAPTIVE for "adaptive"; Baseline never reaches its integrator clamp here, so the
+# D3 default Baseline flies it too), with this script's flight:
 # Circle(2 rad/s), 8 s, mocap noise seed 3, motor 2 at 0.8 from 4 s. Bit-for-bit references:
 # RMSE and max error as float.hex, and a few history samples (repr of float64, exact).
 HEAD_REFERENCE = {
@@ -74,8 +92,12 @@ def _reference_flight(controller: ControllerConfig, noise: Noise) -> FlightResul
 
 @pytest.mark.parametrize("name", ["baseline", "adaptive"])
 def test_latency_zero_is_bit_identical_to_before(name: str) -> None:
-    """No latency and no payload: the same flight, bit for bit, as before both existed."""
-    ctrl = BASELINE if name == "baseline" else ADAPTIVE
+    """No latency and no payload: the same flight, bit for bit, as before both existed.
+
+    The controller is the one the reference was flown with (the D3 default changed Gamma, the
+    bounds and the clamp, so its flight differs for reasons unrelated to latency).
+    """
+    ctrl = BASELINE if name == "baseline" else EARLIER_ADAPTIVE
     ref = HEAD_REFERENCE[name]
     for noise in (Noise.mocap(), Noise(position_std_m=1e-3, velocity_std_m_s=0.02, latency_s=0.0)):
         r = _reference_flight(ctrl, noise)
@@ -167,45 +189,62 @@ def _mass_step_metrics(r: FlightResult, at_s: float, band_m: float) -> tuple[flo
     return drop, recovery, float(e[-1])
 
 
-def test_mass_step_30_percent_on_hover() -> None:
-    """Scenario 8: +30 % mass at 10 s. Adaptive drops less and recovers; baseline settles.
-
-    Measured (docs/realism.md): baseline drop 0.836 m, never back within 2 cm (its integrator
-    clamp, 2 m s x K_I = 2.53 N, is short of the 2.94 N extra weight: 11.1 cm steady offset);
-    adaptive drop 0.211 m, back within 2 cm after 4.1 s.
-    """
+def _fly_mass_step(ctrl: ControllerConfig, name: str) -> tuple[float, float, float, np.ndarray]:
+    """Scenario 8 flight: (drop [m], recovery [s], final error [m], z error of the last 5 s)."""
     veh = default_vehicle()
     at_s = 10.0
     dist = Disturbances.mass_step(added_kg=0.3 * veh.mass_kg, at_s=at_s)
     band = 0.02  # m, "recovered": within 2 cm of the reference on every later sample
-    out = {}
-    for name, ctrl in (("baseline", BASELINE), ("adaptive", ADAPTIVE)):
-        r = simulate(Hover(), controller=ctrl, duration_s=30.0, disturbances=dist)
-        assert r.status is FlightStatus.COMPLETED, name
-        drop, recovery, final = _mass_step_metrics(r, at_s, band)
-        out[name] = (drop, recovery, final)
-        print(f"{name}: drop {drop:.3f} m, recovery {recovery:.2f} s, final error {final:+.4f} m")
-        assert drop > 0.01, f"{name}: the mass step did not act (drop {drop} m)"
-        e = r.histories.position_w[:, 2] - r.histories.position_ref_w[:, 2]
-        t = r.histories.t_s
-        # settled: no motion left over the last 5 s (1 mm), whatever the offset
-        assert np.ptp(e[t >= 25.0]) < 1e-3, name
-        rc = resolve_controller(ctrl, veh)
-        lo, hi = rc.theta_lower, rc.theta_upper
-        th = r.histories.theta_hat
-        # projection bound, 1e-9 absolute: rounding of the projection at the bound
-        assert np.all(th >= lo - 1e-9) and np.all(th <= hi + 1e-9), name
-    a_drop, a_rec, a_final = out["adaptive"]
-    b_drop, b_rec, b_final = out["baseline"]
+    r = simulate(Hover(), controller=ctrl, duration_s=30.0, disturbances=dist)
+    assert r.status is FlightStatus.COMPLETED, name
+    drop, recovery, final = _mass_step_metrics(r, at_s, band)
+    print(f"{name}: drop {drop:.3f} m, recovery {recovery:.2f} s, final error {final:+.4f} m")
+    assert drop > 0.01, f"{name}: the mass step did not act (drop {drop} m)"
+    rc = resolve_controller(ctrl, veh)
+    lo, hi = rc.theta_lower, rc.theta_upper
+    th = r.histories.theta_hat
+    # projection bound, 1e-9 absolute: rounding of the projection at the bound
+    assert np.all(th >= lo - 1e-9) and np.all(th <= hi + 1e-9), name
+    h = r.histories
+    e = h.position_w[:, 2] - h.position_ref_w[:, 2]
+    return drop, recovery, final, e[h.t_s >= 25.0]
+
+
+def test_mass_step_30_percent_on_hover() -> None:
+    """Scenario 8: +30 % mass at 10 s.
+
+    Earlier setting (``EARLIER_*``, measured): baseline drop 0.836 m, never back within 2 cm
+    (its clamp, 2 m s x K_I = 2.53 N, is short of the 2.94 N extra weight: 11.1 cm steady
+    offset); adaptive drop 0.211 m, back within 2 cm after 4.1 s: adaptive drops less and
+    recovers sooner. D3 default (Gamma_SI 100, c0 0.6 m g, integrator 0.5 m g, measured):
+    baseline drop 0.836 m, back within 2 cm after 9.4 s (its integrator now covers 0.3 m g);
+    adaptive drop 0.648 m, back after 14.8 s, final error +4.2 mm, still converging at 30 s
+    (14 mm peak-to-peak over the last 5 s): it drops less but recovers more slowly than Baseline.
+    """
+    b_drop, b_rec, b_final, b_tail = _fly_mass_step(EARLIER_BASELINE, "earlier baseline")
+    a_drop, a_rec, a_final, a_tail = _fly_mass_step(EARLIER_ADAPTIVE, "earlier adaptive")
+    # settled: no motion left over the last 5 s (1 mm), whatever the offset
+    assert np.ptp(b_tail) < 1e-3 and np.ptp(a_tail) < 1e-3
     assert a_rec < 10.0 and abs(a_final) < 1e-3  # adaptive recovers (to 1 mm at the end)
     assert abs(b_final) < 0.2  # baseline bounded: 11.1 cm steady offset (integrator clamp)
     assert a_drop < b_drop
     assert a_rec < b_rec
+    # the D3 default: both recover (2 cm band, so finite recovery; 1 cm final: measured
+    # 0.3 and 4.2 mm); adaptive still drops less, but recovers after Baseline, within 20 s
+    d_b_drop, d_b_rec, d_b_final, _ = _fly_mass_step(BASELINE, "default baseline")
+    d_a_drop, d_a_rec, d_a_final, _ = _fly_mass_step(ADAPTIVE, "default adaptive")
+    assert abs(d_b_final) < 0.01 and abs(d_a_final) < 0.01
+    assert d_a_drop < d_b_drop
+    assert d_b_rec < d_a_rec < 20.0  # the D3 default loses here (measured 9.4 vs 14.8 s)
 
 
 def test_diverges_distinguishes_stable_from_unstable() -> None:
+    """D3 default: flown delay margin 186 ms, so 0 s is stable and 0.3 s diverges.
+
+    (The earlier setting, margin 41 ms, diverges at 0.1 s already.)
+    """
     assert not diverges(0.0, controller=ADAPTIVE, duration_s=8.0)
-    assert diverges(0.1, controller=ADAPTIVE, duration_s=8.0)
+    assert diverges(0.3, controller=ADAPTIVE, duration_s=8.0)
 
 
 def test_delay_margin_coarse() -> None:
