@@ -15,11 +15,12 @@ import os
 import subprocess
 import sys
 import textwrap
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from l1track.control.config import ControllerConfig, ControllerKind
+from l1track.control.config import BaselineGains, ControllerConfig, ControllerKind, L1Params
 from l1track.dynamics.disturbances import Disturbances
 from l1track.dynamics.wind import DrydenTurbulence, GustShape, OneMinusCosineGust, with_wind
 from l1track.engine.batch import simulate_batch
@@ -27,9 +28,23 @@ from l1track.engine.options import Noise
 from l1track.engine.results import FlightResult, FlightStatus
 from l1track.engine.simulate import prepare_flight, simulate
 from l1track.trajectories.library import Hover
+from l1track.vehicle.params import GRAVITY_M_S2 as G
 
 BASELINE = ControllerConfig()
 ADAPTIVE = ControllerConfig(kind=ControllerKind.ADAPTIVE)
+# The library default before D3 was rewritten, reproduced exactly (it flies the earlier
+# reference flights bit for bit, tests/test_realism.py): Gamma = 20 weight-normalised (Gamma_SI
+# 1,925 on 1 kg), bounds 5 N, 1 N s/m, 0.2 N s^2/m^2, integrator clamp 2 m s = 0.258 m g / K_I.
+EARLIER_BASELINE = ControllerConfig(baseline=BaselineGains(integrator_authority=0.258))
+EARLIER_ADAPTIVE = replace(
+    EARLIER_BASELINE,
+    kind=ControllerKind.ADAPTIVE,
+    l1=replace(
+        L1Params.weight_normalised(20.0),
+        theta_lower=(-5 / G,) * 3 + (-1 / G, -0.2 / G),
+        theta_upper=(5 / G,) * 3 + (1 / G, 0.2 / G),
+    ),
+)
 CONTROLLERS = {"baseline": BASELINE, "adaptive": ADAPTIVE}
 HOVER = Hover()  # (0, 0, 1) m, heading 0
 SETTLE_S = 2.0
@@ -83,13 +98,18 @@ def _check_turbulence(
 # --- #3 Dryden turbulence ---------------------------------------------------------------------
 
 # Bands calibrated on 20 seeds x 60 s (seeds 0..19, docs/wind.md): largest |p - p_d| after
-# 2 s, light: adaptive 0.058 m, baseline 0.211 m; moderate: adaptive 0.233 m, baseline
-# 0.858 m. Frozen at about 1.3x.
-LIGHT_BAND_M = {"adaptive": 0.08, "baseline": 0.28}
-MODERATE_BAND_M = {"adaptive": 0.30, "baseline": 1.10}
+# 2 s. Baseline (unchanged by D3: its clamp is not reached): light 0.211 m, moderate 0.858 m.
+# Adaptive recalibrated for the D3 default (Gamma_SI 100, c0 0.6 m g, integrator 0.5 m g):
+# light 0.204 m, moderate 0.889 m (the earlier setting: 0.058 and 0.233 m). Median RMSE,
+# adaptive / baseline: light 0.0379 / 0.0405 m, moderate 0.1191 / 0.1339 m (earlier setting
+# 0.0117 and 0.0369 m). Frozen at about 1.3x.
+LIGHT_BAND_M = {"adaptive": 0.265, "baseline": 0.28}
+MODERATE_BAND_M = {"adaptive": 1.15, "baseline": 1.10}
 
 
 def test_dryden_light_hover_no_divergence_and_adaptive_median_rmse_below_baseline():
+    # measured, seeds 0..9 x 30 s: median RMSE adaptive 0.0302 m, baseline 0.0332 m (earlier
+    # setting 0.0103 m); largest error adaptive 0.136 m, baseline 0.128 m
     seeds = list(range(10))
     runs = _fly_turbulence(DrydenTurbulence.light(), seeds, 30.0)
     med = _check_turbulence(runs, seeds, LIGHT_BAND_M)
@@ -136,26 +156,43 @@ def gust_response(ctrl: ControllerConfig, rise_s: float, shape: GustShape) -> tu
     return float(e[after].max()), recovery
 
 
-# Calibrated (deterministic flights, no noise; docs/wind.md table): 8785C step gust, peak
-# adaptive 3.05 / 2.73 / 2.03 cm, baseline 10.10 / 9.95 / 9.40 cm for rise 0.5 / 1 / 2 s;
-# recovery to 1 cm adaptive 3.4 / 3.7 / 4.2 s, baseline 6.6 / 6.9 / 7.6 s. Frozen at ~1.15x.
+# Earlier setting (EARLIER_*), calibrated (deterministic flights, no noise; docs/wind.md table):
+# 8785C step gust, peak adaptive 3.05 / 2.73 / 2.03 cm, baseline 10.10 / 9.95 / 9.40 cm for
+# rise 0.5 / 1 / 2 s; recovery to 1 cm adaptive 3.4 / 3.7 / 4.2 s, baseline 6.6 / 6.9 / 7.6 s.
+# Frozen at ~1.15x.
 GUST_PEAK_MAX_M = {0.5: 0.035, 1.0: 0.032, 2.0: 0.024}
 GUST_RECOVERY_MAX_S = {0.5: 4.0, 1.0: 4.3, 2.0: 4.9}
+# D3 default (Gamma_SI 100, c0 0.6 m g, integrator 0.5 m g), recalibrated for the D3 default
+# the same way: adaptive peak 8.45 / 8.26 / 7.58 cm, recovery 9.75 / 10.06 / 10.69 s; Baseline
+# unchanged (its integrator clamp is not reached). Adaptive still peaks below Baseline but
+# recovers 1.41..1.47x slower than Baseline. Frozen at ~1.15x.
+DEFAULT_GUST_PEAK_MAX_M = {0.5: 0.097, 1.0: 0.095, 2.0: 0.087}
+DEFAULT_GUST_RECOVERY_MAX_S = {0.5: 11.2, 1.0: 11.6, 2.0: 12.3}
 
 
 @pytest.mark.parametrize("rise_s", [0.5, 1.0, 2.0])
 def test_one_minus_cosine_gust_adaptive_peak_below_baseline(rise_s):
-    peak_a, rec_a = gust_response(ADAPTIVE, rise_s, GustShape.STEP)
+    """Peak below Baseline for both settings; faster recovery only for the earlier setting."""
     peak_b, rec_b = gust_response(BASELINE, rise_s, GustShape.STEP)
-    print(
-        f"#4 gust rise {rise_s} s: peak adaptive {peak_a:.4f} m, baseline {peak_b:.4f} m; "
-        f"recovery adaptive {rec_a:.2f} s, baseline {rec_b:.2f} s"
-    )
     assert peak_b > 0.05, "the gust acted on the baseline (peak above 5 cm)"
+    # the earlier setting: adaptive peaks lower and recovers sooner than Baseline
+    peak_e, rec_e = gust_response(EARLIER_ADAPTIVE, rise_s, GustShape.STEP)
+    peak_eb, rec_eb = gust_response(EARLIER_BASELINE, rise_s, GustShape.STEP)
+    # the D3 default: adaptive peaks lower, but recovers after Baseline (pinned, within 1.6x)
+    peak_a, rec_a = gust_response(ADAPTIVE, rise_s, GustShape.STEP)
+    print(
+        f"#4 gust rise {rise_s} s: peak adaptive {peak_a:.4f} m, earlier {peak_e:.4f} m, "
+        f"baseline {peak_b:.4f} m; recovery adaptive {rec_a:.2f} s, earlier {rec_e:.2f} s, "
+        f"baseline {rec_b:.2f} s"
+    )
+    assert peak_e <= peak_eb
+    assert rec_e <= rec_eb
+    assert peak_e < GUST_PEAK_MAX_M[rise_s]
+    assert rec_e < GUST_RECOVERY_MAX_S[rise_s]
     assert peak_a <= peak_b
-    assert rec_a <= rec_b
-    assert peak_a < GUST_PEAK_MAX_M[rise_s]
-    assert rec_a < GUST_RECOVERY_MAX_S[rise_s]
+    assert rec_b < rec_a < 1.6 * rec_b  # the D3 default loses on recovery here
+    assert peak_a < DEFAULT_GUST_PEAK_MAX_M[rise_s]
+    assert rec_a < DEFAULT_GUST_RECOVERY_MAX_S[rise_s]
 
 
 # --- #5 motor loss of effectiveness -----------------------------------------------------------
@@ -167,17 +204,24 @@ FAULT_AT_S = 5.0
 # docs/wind.md).
 FAULT_BAND_M = {
     # name: (|dz| in [5, 35], drift in [5, 35], |dz| in [15, 35], drift in [15, 35])
-    # measured max over seeds: adaptive (0.0908, 0.1269, 0.0073, 0.0119) m,
-    # baseline (0.3477, 0.3982, 0.0105, 0.0117) m; late drift is mostly the 1 mm mocap noise
-    "adaptive": (0.115, 0.16, 0.0095, 0.015),
+    # recalibrated for the D3 default: Gamma_SI 100, c0 0.6 m g, integrator 0.5 m g; measured
+    # max over seeds 0..19: adaptive (0.2804, 0.3258, 0.0339, 0.0330) m (seeds 100..139:
+    # 0.2802, 0.3245, 0.0356, 0.0337): the slower adaptation is still converging after 15 s,
+    # 3x Baseline's late error; baseline (0.3477, 0.3982, 0.0105, 0.0117) m, unchanged (its
+    # clamp is not reached); late baseline drift is mostly the 1 mm mocap noise
+    "adaptive": (0.35, 0.41, 0.043, 0.042),
     "baseline": (0.435, 0.50, 0.0135, 0.015),
+    # the earlier setting (EARLIER_ADAPTIVE), as calibrated before D3: measured max over seeds
+    # 0..19 (0.0908, 0.1269, 0.0073, 0.0119) m (seeds 100..139: 0.0916, 0.1262, 0.0088, 0.0101)
+    "earlier adaptive": (0.115, 0.16, 0.0095, 0.015),
 }
+FAULT_CONTROLLERS = {**CONTROLLERS, "earlier adaptive": EARLIER_ADAPTIVE}
 
 
 def _fly_fault(seeds: list[int], factor: float = 0.65) -> dict[str, list[FlightResult]]:
     d = Disturbances.motor_fault(motor=1, factor=factor, at_s=FAULT_AT_S)
     out = {}
-    for name, ctrl in CONTROLLERS.items():
+    for name, ctrl in FAULT_CONTROLLERS.items():
         flights = [
             prepare_flight(
                 HOVER, controller=ctrl, duration_s=35.0, noise=Noise.mocap(), disturbances=d, seed=s
@@ -230,35 +274,59 @@ def test_motor_at_65_percent_stays_in_calibrated_band_for_30_s(seeds):
 SAG = Disturbances.ramp([0.0, 120.0], control_effectiveness=[1.0, 0.74])
 
 
-def test_battery_sag_adaptive_altitude_bounded_and_c0z_follows_the_thrust_deficit():
-    res = simulate(HOVER, controller=ADAPTIVE, duration_s=120.0, disturbances=SAG)
+def _sag_flight(ctrl: ControllerConfig):
+    res = simulate(HOVER, controller=ctrl, duration_s=120.0, disturbances=SAG)
     assert res.status is FlightStatus.COMPLETED
-    h = res.histories
+    return res.histories
+
+
+def _c0z_gap(h) -> float:
+    """Largest |c0_z - (lambda - 1) T_cmd| after 5 s [N]: theta-hat vs the lost thrust."""
     lam = np.interp(h.t_s, [0.0, 120.0], [1.0, 0.74])
-    # calibrated: largest |z - 1| 1.49 mm (deterministic flight); frozen at 2 mm
-    assert np.abs(h.position_w[:, 2] - 1.0).max() < 2.0e-3
-    # theta-hat's c0_z estimates the lost thrust (lambda - 1) T_cmd [N] (it reaches -3.44 N);
-    # calibrated: within 0.0051 N after 5 s; frozen at 0.007 N
     late = h.t_s >= 5.0
     deficit = (lam - 1.0) * h.thrust_cmd_n
-    gap = np.abs(h.theta_hat[late, 2] - deficit[late]).max()
-    assert gap < 0.007, f"c0_z - (lambda - 1) T: {gap:.4f} N"
+    return float(np.abs(h.theta_hat[late, 2] - deficit[late]).max())
+
+
+def test_battery_sag_adaptive_altitude_bounded_and_c0z_follows_the_thrust_deficit():
+    # theta-hat's c0_z estimates the lost thrust (lambda - 1) T_cmd [N] (it reaches -3.44 N).
+    # Earlier setting, calibrated (deterministic flight): largest |z - 1| 1.49 mm, frozen at
+    # 2 mm; c0_z within 0.0051 N of the deficit after 5 s, frozen at 0.007 N.
+    h = _sag_flight(EARLIER_ADAPTIVE)
+    assert np.abs(h.position_w[:, 2] - 1.0).max() < 2.0e-3
+    gap = _c0z_gap(h)
+    assert gap < 0.007, f"earlier: c0_z - (lambda - 1) T: {gap:.4f} N"
     assert h.theta_hat[-1, 2] < -3.0  # the estimate moved, it did not sit at zero
+    # D3 default, recalibrated for the D3 default (Gamma_SI 100, c0 0.6 m g, integrator 0.5 m g):
+    # the slower adaptation lags the deficit: largest |z - 1| 8.05 mm (frozen at 10 mm; Baseline
+    # 30.2 mm), c0_z within 0.1145 N (frozen at 0.14 N), c0_z -3.33 N at 120 s
+    h = _sag_flight(ADAPTIVE)
+    assert np.abs(h.position_w[:, 2] - 1.0).max() < 10.0e-3
+    gap = _c0z_gap(h)
+    assert gap < 0.14, f"default: c0_z - (lambda - 1) T: {gap:.4f} N"
+    assert h.theta_hat[-1, 2] < -3.0
 
 
 def test_battery_sag_baseline_integrator_clamp_limits_the_compensation():
-    # Finding (docs/wind.md): the baseline's integrator clamp (2 m s) is reached at t = 97.5 s,
-    # lambda = 0.789, after which the altitude error grows to ~24 cm at lambda = 0.74. The
-    # flight stays bounded; calibrated: largest |z - 1| 0.242 m, frozen at 0.30 m.
-    res = simulate(HOVER, controller=BASELINE, duration_s=120.0, disturbances=SAG)
-    assert res.status is FlightStatus.COMPLETED
-    h = res.histories
+    # Finding (docs/wind.md), earlier setting: the baseline's integrator clamp (2 m s) is reached
+    # at t = 97.5 s, lambda = 0.789, after which the altitude error grows to ~24 cm at
+    # lambda = 0.74. The flight stays bounded; calibrated: largest |z - 1| 0.242 m, frozen at
+    # 0.30 m.
+    h = _sag_flight(EARLIER_BASELINE)
     dz = np.abs(h.position_w[:, 2] - 1.0)
     assert dz.max() < 0.30
     early = h.t_s <= 90.0
     # before the clamp the error is the PID's ramp lag: calibrated 0.0255 m, frozen at 0.032 m
     assert dz[early].max() < 0.032
     assert np.abs(h.integrator_m_s[-1, 2]) == pytest.approx(2.0)
+    # D3 default: the clamp (0.5 m g / K_I = 3.88 m s) is not reached (|x_i| 2.64 m s at
+    # 120 s), so the error stays the ramp lag: recalibrated for the D3 default, largest
+    # |z - 1| 0.0302 m, frozen at 0.038 m
+    h = _sag_flight(BASELINE)
+    dz = np.abs(h.position_w[:, 2] - 1.0)
+    assert dz.max() < 0.038
+    limit = 0.5 / 0.129  # integrator_authority m g / K_I [m s], K_I = 0.129 m g
+    assert np.abs(h.integrator_m_s[:, 2]).max() < 0.75 * limit
 
 
 # --- #16 determinism ------------------------------------------------------------------------
@@ -266,7 +334,7 @@ def test_battery_sag_baseline_integrator_clamp_limits_the_compensation():
 _CHILD = textwrap.dedent(
     """
     import hashlib
-    from l1track.control.config import ControllerConfig, ControllerKind
+    from l1track.control.config import BaselineGains, ControllerConfig, ControllerKind, L1Params
     from l1track.dynamics.disturbances import Disturbances
     from l1track.dynamics.wind import DrydenTurbulence, with_wind
     from l1track.engine.options import Noise
