@@ -153,7 +153,7 @@ def test_delay_margin_vs_flight() -> None:
 
     The flight criterion (decay to 1 cm within 20 s) is stricter than marginal stability, so the
     flown margin is below the linear one (202.5 vs 226 ms at Gamma_SI = 100, 41 vs 50 ms at
-    today's default): 0.7x is inside it, 1.2x outside.
+    the earlier default Gamma_n = 20): 0.7x is inside it, 1.2x outside.
     """
     for gamma_si in (100.0, 20.0 * G**2):
         cfg = config_for(gamma_si, 10.0)

@@ -1,7 +1,7 @@
 """Vehicle presets: RotorPy's stock quadrotors fly the paper's controllers unchanged.
 
 The weight-normalised reading (docs/decisions.md D1, D3) makes one tuning fit vehicles of any
-mass: PID gains, adaptation gain and projection bounds all scale with m g.
+mass: PID gains and projection bounds scale with m g, the adaptation gain with m^2 (D3).
 """
 
 from __future__ import annotations

@@ -250,7 +250,9 @@ def test_diverges_distinguishes_stable_from_unstable() -> None:
 def test_delay_margin_coarse() -> None:
     """Coarse scenario 9 (10 ms bracket, 12 s flights); the 2 ms margins are in the docs.
 
-    Measured at 2 ms (20 s flights, absolute criteria): baseline 0.2275 s, adaptive 0.04125 s.
+    Measured with this test (D3 default): baseline 206 ms, adaptive 190 ms. Earlier, at 2 ms
+    (20 s flights, absolute criteria): baseline 0.2275 s, adaptive with the earlier setting
+    (Gamma = 20 weight-normalised) 0.04125 s.
     """
     b = delay_margin(ControllerKind.BASELINE, tolerance_s=0.01, scan_step_s=0.05, duration_s=12.0)
     a = delay_margin(ControllerKind.ADAPTIVE, tolerance_s=0.01, scan_step_s=0.02, duration_s=12.0)
