@@ -11,6 +11,13 @@ A payload dm (``E_PAYLOAD``, a point mass at the centre of mass) makes m = m_veh
 weight included; J is unchanged.
 Rotor drag A scales with mean rotor speed when enabled (RotorPy's rotor-drag model).
 
+Per-hub aerodynamics (RotorPy 3.0's ``Multirotor.compute_body_wrench``, off unless
+``hub_aero_on``): each hub i at r_i = (x_i, y_i, 0) sees the local airspeed
+v_i = R^T v_a + omega x r_i and adds, in body axes, the rotor drag H_i = -w_i K v_i and the
+translational lift k_h (v_i,x^2 + v_i,y^2) e3 (both applied at the hub, so with moment
+r_i x F_i), the flapping moment -k_flap w_i v_i x e3, and at the CoM the parasitic drag
+-|v_b| diag(c_D) v_b. None is scaled by lambda or eta_i (RotorPy's are not).
+
 Vehicle vector ``vp`` (``V_SIZE``) and environment row ``env`` (``E_SIZE``) layouts are the
 ``V_*`` and ``E_*`` constants; :mod:`l1track.engine.pack` fills them.
 """
@@ -57,6 +64,11 @@ VEHICLE = Layout(
         ("rotor_x_m", 4),
         ("rotor_y_m", 4),
         ("rotor_spin", 4),  # +1 counter-clockwise seen from above
+        ("hub_aero_on", 1),  # 0 or 1: the per-hub terms below are evaluated
+        ("hub_drag_n_s2_per_rad_m", 3),  # K: H_i = -w_i K (v_b + omega x r_i), at hub i
+        ("translational_lift_n_s2_per_m2", 1),  # k_h: T_i += k_h |v_i,xy|^2
+        ("flapping_moment_n_m_s2_per_rad_m", 1),  # k_flap: M_i = -k_flap w_i v_i x e3
+        ("parasitic_drag_body_n_s2_per_m2", 3),  # -|v_b| diag(c) v_b, body, at the CoM
     ],
 )
 """The plant's vehicle vector vp (filled by :mod:`l1track.engine.pack`)."""
@@ -78,6 +90,11 @@ V_W_HOVER = VEHICLE.at("hover_speed_rad_s")
 V_RX = VEHICLE.at("rotor_x_m")
 V_RY = VEHICLE.at("rotor_y_m")
 V_SPIN = VEHICLE.at("rotor_spin")
+V_HUB_ON = VEHICLE.at("hub_aero_on")
+V_HUB_K = VEHICLE.at("hub_drag_n_s2_per_rad_m")
+V_LIFT = VEHICLE.at("translational_lift_n_s2_per_m2")
+V_FLAP = VEHICLE.at("flapping_moment_n_m_s2_per_rad_m")
+V_CD_BODY = VEHICLE.at("parasitic_drag_body_n_s2_per_m2")
 V_SIZE = VEHICLE.size
 
 ENVIRONMENT = Layout(
@@ -181,6 +198,41 @@ def plant_derivative(
     bw0 = -vp[V_B] * om1
     bw1 = vp[V_B] * om0
     cq = vp[V_CQ]
+    # per-hub aerodynamics in body axes: force (hf*) and moment (hm*) about the CoM
+    hf0 = 0.0
+    hf1 = 0.0
+    hf2 = 0.0
+    hm0 = 0.0
+    hm1 = 0.0
+    hm2 = 0.0
+    if vp[V_HUB_ON] > 0.5:
+        k0 = vp[V_HUB_K]
+        k1 = vp[V_HUB_K + 1]
+        k2 = vp[V_HUB_K + 2]
+        kh = vp[V_LIFT]
+        kfl = vp[V_FLAP]
+        for i in range(4):
+            wi = w0 if i == 0 else (w1 if i == 1 else (w2 if i == 2 else w3))
+            rx = vp[V_RX + i]
+            ry = vp[V_RY + i]
+            # v_i = v_b + omega x r_i, r_i = (rx, ry, 0)
+            u0 = vb0 - om2 * ry
+            u1 = vb1 + om2 * rx
+            u2 = vb2 + om0 * ry - om1 * rx
+            g0 = -wi * k0 * u0
+            g1 = -wi * k1 * u1
+            g2 = -wi * k2 * u2 + kh * (u0 * u0 + u1 * u1)
+            hf0 += g0
+            hf1 += g1
+            hf2 += g2
+            # r_i x F_i, plus flapping -k_flap w_i (u1, -u0, 0)
+            hm0 += ry * g2 - kfl * wi * u1
+            hm1 += -rx * g2 + kfl * wi * u0
+            hm2 += rx * g1 - ry * g0
+        nvb = np.sqrt(vb0 * vb0 + vb1 * vb1 + vb2 * vb2)
+        hf0 -= nvb * vp[V_CD_BODY] * vb0
+        hf1 -= nvb * vp[V_CD_BODY + 1] * vb1
+        hf2 -= nvb * vp[V_CD_BODY + 2] * vb2
     dx[X_POS] = x[X_VEL]
     dx[X_POS + 1] = x[X_VEL + 1]
     dx[X_POS + 2] = x[X_VEL + 2]
@@ -188,16 +240,19 @@ def plant_derivative(
     f -= r00 * (ab0 + bw0) + r01 * (ab1 + bw1) + r02 * ab2
     f -= cq * nva * va0
     f += env[E_FORCE]
+    f += r00 * hf0 + r01 * hf1 + r02 * hf2
     dx[X_VEL] = f * inv_m
     f = thrust * r12
     f -= r10 * (ab0 + bw0) + r11 * (ab1 + bw1) + r12 * ab2
     f -= cq * nva * va1
     f += env[E_FORCE + 1]
+    f += r10 * hf0 + r11 * hf1 + r12 * hf2
     dx[X_VEL + 1] = f * inv_m
     f = thrust * r22
     f -= r20 * (ab0 + bw0) + r21 * (ab1 + bw1) + r22 * ab2
     f -= cq * nva * va2
     f += env[E_FORCE + 2]
+    f += r20 * hf0 + r21 * hf1 + r22 * hf2
     dx[X_VEL + 2] = f * inv_m
     dx[X_VEL + 2] -= vp[V_G]
     # quaternion kinematics q' = 1/2 q (x) [omega, 0]  (scalar-last)
@@ -218,6 +273,9 @@ def plant_derivative(
     tx = wr1 - (om1 * hz - om2 * hy) - vp[V_D] * om0 - cv0 + env[E_TORQUE]
     ty = wr2 - (om2 * hx - om0 * hz) - vp[V_D + 1] * om1 - cv1 + env[E_TORQUE + 1]
     tz = wr3 - (om0 * hy - om1 * hx) - vp[V_D + 2] * om2 + env[E_TORQUE + 2]
+    tx += hm0
+    ty += hm1
+    tz += hm2
     dx[X_OMEGA] = tx / jx
     dx[X_OMEGA + 1] = ty / jy
     dx[X_OMEGA + 2] = tz / jz

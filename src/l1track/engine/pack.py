@@ -49,6 +49,11 @@ def vehicle_vector(vehicle: Vehicle) -> np.ndarray:
             "rotor_x_m": x,
             "rotor_y_m": y,
             "rotor_spin": spin,
+            "hub_aero_on": 1.0 if a.hub_aero_on else 0.0,
+            "hub_drag_n_s2_per_rad_m": a.hub_drag_n_s2_per_rad_m,
+            "translational_lift_n_s2_per_m2": a.translational_lift_n_s2_per_m2,
+            "flapping_moment_n_m_s2_per_rad_m": a.flapping_moment_n_m_s2_per_rad_m,
+            "parasitic_drag_body_n_s2_per_m2": a.parasitic_drag_body_n_s2_per_m2,
         }
     )
 

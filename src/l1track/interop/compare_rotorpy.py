@@ -32,8 +32,18 @@ import numpy as np
 from l1track.control.config import ControllerConfig, ControllerKind
 from l1track.interop import rotorpy as rp
 from l1track.trajectories.library import Circle, Eight, Hover
+from l1track.validation import ConfigError, FieldProblem
 
-__all__ = ["CONDITIONS", "Case", "CaseResult", "grid", "markdown_table", "run_case"]
+__all__ = [
+    "CONDITIONS",
+    "Case",
+    "CaseResult",
+    "ParityRow",
+    "grid",
+    "markdown_table",
+    "parity_row",
+    "run_case",
+]
 
 CONDITIONS: tuple[str, ...] = ("calm", "wind3", "mass+30")
 SIM_RATE_HZ = 500.0
@@ -180,3 +190,77 @@ def markdown_table(results: list[CaseResult]) -> str:
         f"| geometric mean | | | | | {_fmt(gb, 2)} | | {_fmt(ga, 2)} | |",
     )
     return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True, kw_only=True)
+class ParityRow:
+    """One flight in both plants: RMSE [m] in RotorPy's ``Multirotor`` and in l1track's plant.
+
+    Attributes:
+        omega_rad_s: Circle angular rate [rad/s]; controller: 'baseline' or 'adaptive'.
+        rotorpy_rmse_m, l1track_rmse_m: RMSE over ``window_s`` [m].
+    """
+
+    omega_rad_s: float
+    controller: str
+    rotorpy_rmse_m: float
+    l1track_rmse_m: float
+    window_s: tuple[float, float]
+
+    @property
+    def ratio(self) -> float:
+        """l1track's RMSE over RotorPy's."""
+        return self.l1track_rmse_m / self.rotorpy_rmse_m
+
+
+def parity_row(
+    omega_rad_s: float,
+    controller: str,
+    *,
+    vehicle: str = "hummingbird",
+    duration_s: float = 8.0,
+    sim_rate: float = SIM_RATE_HZ,
+    hub_aero: bool = True,
+    hub_damping: bool = False,
+) -> ParityRow:
+    """The same controller and Circle flight in RotorPy's plant and in l1track's.
+
+    RotorPy's side is :func:`run_case`'s calm flight (``cmd_motor_speeds`` at ``sim_rate``).
+    l1track's side is :func:`~l1track.engine.simulate.simulate` of the RotorPy parameter file
+    converted by :func:`~l1track.interop.rotorpy.vehicle_from_quad_params` (``hub_aero``: the
+    per-hub model; ``hub_damping``: the older constant approximation), same trajectory,
+    start and RMSE window, l1track's default rates (1 kHz physics, 500 Hz rate loop).
+    """
+    from l1track.engine.simulate import simulate
+
+    if controller not in ("baseline", "adaptive"):
+        raise ConfigError(
+            FieldProblem("controller", controller, "must be 'baseline' or 'adaptive'")
+        )
+    cfg = (
+        ControllerConfig()
+        if controller == "baseline"
+        else ControllerConfig(kind=ControllerKind.ADAPTIVE)
+    )
+    qp = rp.load_quad_params(vehicle)
+    traj = _trajectory(f"circle-{omega_rad_s:g}")
+    steady = float(getattr(traj, "steady_start_s", 0.0))
+    window = (min(steady + 1.0, duration_s), duration_s)
+    f = rp.fly_rotorpy(
+        traj,
+        quad_params=dict(qp),
+        controller=rp.L1TrackControl(qp, cfg, sim_rate=sim_rate),
+        duration_s=duration_s,
+        sim_rate=sim_rate,
+        wind=rp.make_wind("none", (3.0, 0.0, 0.0)),
+        window_s=window,
+    )
+    veh = rp.vehicle_from_quad_params(qp, vehicle, hub_aero=hub_aero, hub_damping=hub_damping)
+    res = simulate(traj, vehicle=veh, controller=cfg, duration_s=duration_s, rmse_window_s=window)
+    return ParityRow(
+        omega_rad_s=float(omega_rad_s),
+        controller=controller,
+        rotorpy_rmse_m=float(f.summary["rmse_m"]),
+        l1track_rmse_m=float(res.rmse_m),
+        window_s=window,
+    )

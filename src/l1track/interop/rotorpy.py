@@ -189,7 +189,11 @@ def reference_row_from_flat(flat: Mapping[str, Any], out: np.ndarray | None = No
 
 
 def vehicle_from_quad_params(
-    quad_params: Mapping[str, Any], name: str = "rotorpy", *, hub_damping: bool = False
+    quad_params: Mapping[str, Any],
+    name: str = "rotorpy",
+    *,
+    hub_damping: bool = False,
+    hub_aero: bool = False,
 ) -> Vehicle:
     """RotorPy ``quad_params`` -> l1track :class:`Vehicle`, where the models overlap.
 
@@ -203,7 +207,34 @@ def vehicle_from_quad_params(
     rate moves each hub at omega x r, and the rotor drag of that airspeed is a moment
     ``D = w_h diag(k_z sum y_i^2, k_z sum x_i^2, k_d sum (x_i^2 + y_i^2))`` [N m s] (about
     6.3e-3 and 6.5e-3 for the Hummingbird), as l1track's constant ``angular_damping_n_m_s``.
+
+    ``hub_aero=True`` maps RotorPy's aerodynamics term by term onto l1track's per-hub model
+    instead (it is exact, so it replaces A, c_q and ``hub_damping``, which it refuses with
+    it): ``hub_drag_n_s2_per_rad_m = (k_d, k_d, k_z)``, ``translational_lift_n_s2_per_m2 =
+    k_h``, ``flapping_moment_n_m_s2_per_rad_m = k_flap``, ``parasitic_drag_body_n_s2_per_m2 =
+    (c_Dx, c_Dy, c_Dz)``. Then l1track's body wrench equals RotorPy's
+    ``compute_body_wrench`` (aero on) for any state [test_plant_hub_aero]. Still not carried
+    over: products of inertia, rotor positions off the body xy plane, RotorPy's ground model.
+
+    Example:
+        >>> import numpy as np
+        >>> d = 0.17 * np.sqrt(0.5)
+        >>> qp = {"num_rotors": 4, "mass": 0.5, "Ixx": 3.65e-3, "Iyy": 3.68e-3, "Izz": 7.03e-3,
+        ...       "rotor_pos": {"r1": np.array([d, d, 0.0]), "r2": np.array([d, -d, 0.0]),
+        ...                     "r3": np.array([-d, -d, 0.0]), "r4": np.array([-d, d, 0.0])},
+        ...       "rotor_directions": np.array([1, -1, 1, -1]), "k_eta": 5.57e-6,
+        ...       "k_m": 1.36e-7, "tau_m": 0.005, "rotor_speed_min": 0.0,
+        ...       "rotor_speed_max": 1500.0, "k_d": 1.19e-4, "k_z": 2.32e-4, "k_h": 3.39e-3}
+        >>> aero = vehicle_from_quad_params(qp, hub_aero=True).aero
+        >>> aero.hub_drag_n_s2_per_rad_m, aero.translational_lift_n_s2_per_m2
+        ((0.000119, 0.000119, 0.000232), 0.00339)
     """
+    if hub_aero and hub_damping:
+        raise ConfigError(
+            FieldProblem(
+                "hub_damping", True, "must be false with hub_aero (the per-hub drag contains it)"
+            )
+        )
     qp = quad_params
     if int(qp["num_rotors"]) != 4:
         raise ConfigError(FieldProblem("quad_params.num_rotors", qp["num_rotors"], "must be 4"))
@@ -230,11 +261,31 @@ def vehicle_from_quad_params(
             speed_min_rad_s=float(qp["rotor_speed_min"]),
             speed_max_rad_s=float(qp["rotor_speed_max"]),
         ),
-        aero=Aerodynamics(
+        aero=_hub_aero(qp)
+        if hub_aero
+        else Aerodynamics(
             rotor_drag_n_s_per_m=(4 * k_d * wh, 4 * k_d * wh, 4 * k_z * wh),
             rotor_drag_scales_with_speed=True,
             quadratic_drag_n_s2_per_m2=float(qp.get("c_Dx", 0.0)),
             angular_damping_n_m_s=_hub_damping(qp, wh) if hub_damping else (0.0, 0.0, 0.0),
+        ),
+    )
+
+
+def _hub_aero(qp: Mapping[str, Any]) -> Aerodynamics:
+    k_d, k_z = float(qp.get("k_d", 0.0)), float(qp.get("k_z", 0.0))
+    return Aerodynamics(
+        rotor_drag_n_s_per_m=(0.0, 0.0, 0.0),
+        rotor_drag_scales_with_speed=False,
+        angular_damping_n_m_s=(0.0, 0.0, 0.0),
+        quadratic_drag_n_s2_per_m2=0.0,
+        hub_drag_n_s2_per_rad_m=(k_d, k_d, k_z),
+        translational_lift_n_s2_per_m2=float(qp.get("k_h", 0.0)),
+        flapping_moment_n_m_s2_per_rad_m=float(qp.get("k_flap", 0.0)),
+        parasitic_drag_body_n_s2_per_m2=(
+            float(qp.get("c_Dx", 0.0)),
+            float(qp.get("c_Dy", 0.0)),
+            float(qp.get("c_Dz", 0.0)),
         ),
     )
 

@@ -40,6 +40,20 @@ class Aerodynamics:
         angular_damping_n_m_s: D = diag(d_x, d_y, d_z) [N m s].
         offset_coupling_n_s: c in C = c S(e3) [N s] (torque from airspeed; rotor offset).
         quadratic_drag_n_s2_per_m2: c_q [N s^2/m^2] (parasitic drag, c_q |v_a| v_a).
+        hub_drag_n_s2_per_rad_m: per-rotor drag K = diag(k_x, k_y, k_z) [N/((rad/s)(m/s))]
+            from each hub's local airspeed, H_i = -w_i K (R^T v_a + omega x r_i) at hub i
+            (RotorPy's k_d, k_d, k_z). Its moment r_i x H_i is the angular damping of rotor
+            drag. (0, 0, 0): off. Use it instead of ``rotor_drag_n_s_per_m`` (both add).
+        translational_lift_n_s2_per_m2: k_h [N s^2/m^2], extra thrust per rotor
+            k_h (v_i,x^2 + v_i,y^2) from its hub's horizontal local airspeed (RotorPy's k_h).
+        flapping_moment_n_m_s2_per_rad_m: k_flap [N m/((rad/s)(m/s))], blade-flapping moment
+            -k_flap w_i v_i x e3 per rotor (RotorPy's k_flap).
+        parasitic_drag_body_n_s2_per_m2: c_D = (c_Dx, c_Dy, c_Dz) [N s^2/m^2], parasitic
+            drag -|v_b| diag(c_D) v_b in body axes at the CoM (RotorPy's; anisotropic, unlike
+            ``quadratic_drag_n_s2_per_m2``). (0, 0, 0): off.
+
+    The last four are RotorPy 3.0's per-hub model (``Multirotor.compute_body_wrench``); all
+    default to zero, which leaves the plant exactly as without them.
     """
 
     # a_xy and c_q: calibrated to Table II's Baseline column (scripts/calibrate.py,
@@ -50,10 +64,40 @@ class Aerodynamics:
     angular_damping_n_m_s: tuple[float, float, float] = (2.0e-4, 2.0e-4, 2.0e-4)
     offset_coupling_n_s: float = 0.0
     quadratic_drag_n_s2_per_m2: float = 0.029
+    hub_drag_n_s2_per_rad_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    translational_lift_n_s2_per_m2: float = 0.0
+    flapping_moment_n_m_s2_per_rad_m: float = 0.0
+    parasitic_drag_body_n_s2_per_m2: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def hub_aero_on(self) -> bool:
+        """True when any per-hub (RotorPy) term is nonzero."""
+        return (
+            any(k != 0.0 for k in self.hub_drag_n_s2_per_rad_m)
+            or self.translational_lift_n_s2_per_m2 != 0.0
+            or self.flapping_moment_n_m_s2_per_rad_m != 0.0
+            or any(k != 0.0 for k in self.parasitic_drag_body_n_s2_per_m2)
+        )
 
     def __post_init__(self) -> None:
         c = Collector()
         p = "vehicle.aero."
+        for name in ("hub_drag_n_s2_per_rad_m", "parasitic_drag_body_n_s2_per_m2"):
+            c.run(check_vector, p + name, getattr(self, name), 3, nonnegative=True)
+        c.run(
+            check_in_range,
+            p + "translational_lift_n_s2_per_m2",
+            self.translational_lift_n_s2_per_m2,
+            0.0,
+            10.0,
+        )
+        c.run(
+            check_in_range,
+            p + "flapping_moment_n_m_s2_per_rad_m",
+            self.flapping_moment_n_m_s2_per_rad_m,
+            -1.0,
+            1.0,
+        )
         c.run(
             check_vector, p + "rotor_drag_n_s_per_m", self.rotor_drag_n_s_per_m, 3, nonnegative=True
         )
