@@ -126,3 +126,14 @@ def test_parity_circle_2_adaptive_within_15_percent():
     """
     row = parity_row(2.0, "adaptive")
     assert abs(row.ratio - 1.0) < 0.15, row
+
+
+def test_hub_aero_round_trips_through_quad_params():
+    """quad_params -> Vehicle (hub_aero) -> quad_params -> Vehicle keeps every per-hub term."""
+    qp = dict(rp.load_quad_params("hummingbird"))
+    qp["k_flap"] = 1.0e-5
+    veh = rp.vehicle_from_quad_params(qp, hub_aero=True)
+    back = rp.vehicle_from_quad_params(rp.quad_params_from_vehicle(veh), hub_aero=True)
+    assert back.aero == veh.aero
+    for key in ("k_d", "k_z", "k_h", "k_flap", "c_Dx", "c_Dy", "c_Dz"):
+        assert rp.quad_params_from_vehicle(veh)[key] == qp[key], key

@@ -152,6 +152,12 @@ def register(sub: Any) -> None:
         choices=["hummingbird", "crazyflie"],
         help="RotorPy vehicle (repeatable; default hummingbird)",
     )
+    p.add_argument(
+        "--parity",
+        action="store_true",
+        help="plant parity instead: Baseline and Adaptive on Circle 1-4 rad/s, 8 s, in RotorPy's "
+        "plant and in l1track's (the vehicle converted with hub_aero)",
+    )
     p.add_argument("--out", metavar="DIR", help="write table.md, results.json, ratios.png")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_compare)
@@ -165,6 +171,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     vehicles = tuple(args.vehicle or ["hummingbird"])
     import sys
 
+    if args.parity:
+        return _parity(args, out, vehicles)
     results = []
     for case in cr.grid(quick=args.quick, full=args.full, vehicles=vehicles):
         res = cr.run_case(case)
@@ -202,6 +210,50 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         print(json.dumps(data))
     else:
         print(table + note, end="")
+    return 0
+
+
+def _parity(args: argparse.Namespace, out: Path | None, vehicles: tuple[str, ...]) -> int:
+    import sys
+
+    from l1track.interop import compare_rotorpy as cr
+
+    rows = []
+    for v in vehicles:
+        for w in (1.0, 2.0, 3.0, 4.0):
+            for kind in ("baseline", "adaptive"):
+                r = cr.parity_row(w, kind, vehicle=v)
+                rows.append((v, r))
+                print(
+                    f"{v} circle-{w:g} {kind}: RotorPy {r.rotorpy_rmse_m:.4f} m, "
+                    f"l1track {r.l1track_rmse_m:.4f} m",
+                    file=sys.stderr,
+                    flush=True,
+                )
+    table = "".join(
+        f"{v}\n\n" + cr.parity_table([r for vv, r in rows if vv == v]) for v in vehicles
+    )
+    data = {
+        "rows": [
+            {
+                "vehicle": v,
+                "omega_rad_s": r.omega_rad_s,
+                "controller": r.controller,
+                "rotorpy_rmse_m": r.rotorpy_rmse_m,
+                "l1track_rmse_m": r.l1track_rmse_m,
+                "ratio": r.ratio,
+                "window_s": list(r.window_s),
+            }
+            for v, r in rows
+        ]
+    }
+    if out is not None:
+        (out / "parity.md").write_text(table)
+        (out / "parity.json").write_text(json.dumps(data, indent=1) + "\n")
+    if args.json:
+        print(json.dumps(data))
+    else:
+        print(table, end="")
     return 0
 
 

@@ -42,6 +42,7 @@ __all__ = [
     "grid",
     "markdown_table",
     "parity_row",
+    "parity_table",
     "run_case",
 ]
 
@@ -264,3 +265,17 @@ def parity_row(
         l1track_rmse_m=float(res.rmse_m),
         window_s=window,
     )
+
+
+def parity_table(rows: list[ParityRow]) -> str:
+    """Markdown: RMSE [m] in each plant and l1track's over RotorPy's, per row."""
+    lines = [
+        "| Circle | controller | RotorPy plant [m] | l1track plant [m] | l1track/RotorPy |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r.omega_rad_s:g} rad/s | {r.controller} | {r.rotorpy_rmse_m:.4f} "
+            f"| {r.l1track_rmse_m:.4f} | {r.ratio:.3f} |"
+        )
+    return "\n".join(lines) + "\n"

@@ -302,14 +302,18 @@ def quad_params_from_vehicle(vehicle: Vehicle) -> dict[str, Any]:
 
     RotorPy's rotor 1 is front-left, then clockwise seen from above (front-right, rear-right,
     rear-left); the inverse of :func:`vehicle_from_quad_params` on the overlapping fields. Terms
-    l1track has and RotorPy lacks (flex/offset coupling, angular damping) are dropped.
+    l1track has and RotorPy lacks (flex/offset coupling, angular damping) are dropped. With the
+    per-hub terms on (``Aerodynamics.hub_aero_on``) they are written instead of A and c_q:
+    ``k_d`` from the hub drag's x entry (RotorPy has one k_d for x and y), ``k_z``, ``k_h``,
+    ``k_flap``, ``c_Dx``, ``c_Dy``, ``c_Dz``.
     """
     r = vehicle.rotors
     d = r.arm_length_m / math.sqrt(2.0)
     wh = vehicle.hover_speed_rad_s
-    ax, _, az = vehicle.aero.rotor_drag_n_s_per_m
+    a = vehicle.aero
+    ax, _, az = a.rotor_drag_n_s_per_m
     k_eta = r.thrust_coeff_n_per_rad2_s2
-    return {
+    qp = {
         "mass": vehicle.mass_kg,
         "Ixx": vehicle.inertia_kg_m2[0],
         "Iyy": vehicle.inertia_kg_m2[1],
@@ -340,6 +344,19 @@ def quad_params_from_vehicle(vehicle: Vehicle) -> dict[str, Any]:
         "rotor_speed_max": r.speed_max_rad_s,
         "motor_noise_std": 0.0,
     }
+    if a.hub_aero_on:  # the per-hub model is RotorPy's own: its terms map one to one
+        kx, ky, kz = a.hub_drag_n_s2_per_rad_m
+        cx, cy, cz = a.parasitic_drag_body_n_s2_per_m2
+        qp.update(
+            k_d=kx,
+            k_z=kz,
+            k_h=a.translational_lift_n_s2_per_m2,
+            k_flap=a.flapping_moment_n_m_s2_per_rad_m,
+            c_Dx=cx,
+            c_Dy=cy,
+            c_Dz=cz,
+        )
+    return qp
 
 
 # --------------------------------------------------------------------------- trajectories
