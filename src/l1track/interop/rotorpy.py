@@ -345,7 +345,7 @@ def quad_params_from_vehicle(vehicle: Vehicle) -> dict[str, Any]:
         "motor_noise_std": 0.0,
     }
     if a.hub_aero_on:  # the per-hub model is RotorPy's own: its terms map one to one
-        kx, ky, kz = a.hub_drag_n_s2_per_rad_m
+        kx, _, kz = a.hub_drag_n_s2_per_rad_m
         cx, cy, cz = a.parasitic_drag_body_n_s2_per_m2
         qp.update(
             k_d=kx,
