@@ -41,13 +41,13 @@ def _fly(capsys, *extra):
 
 
 def test_fly_plant_rotorpy_prints_fly_keys_and_flies_in_wind(capsys):
-    """2.5 s of hover in RotorPy with a 2 m/s constant wind: completes, fly's keys."""
+    """8 s of hover in RotorPy with a 2 m/s constant wind: completes, fly's keys."""
     rc, s = _fly(
         capsys,
         "--plant",
         "rotorpy",
         "--duration",
-        "2.5",
+        "8",
         "--trajectory",
         "hover",
         "--wind",
@@ -61,8 +61,9 @@ def test_fly_plant_rotorpy_prints_fly_keys_and_flies_in_wind(capsys):
     assert rc == 0
     assert set(s) >= set(ref) - {"feedforward"} >= FLY_KEYS - {"feedforward"}
     assert s["status"] == "completed" and s["plant"] == "rotorpy" and s["wind"] == "constant"
-    # the integrator holds the hover against 2 m/s of wind: 5 cm is loose (measured ~1 cm)
-    assert s["rmse_m"] < 0.05, s
+    # the hover is held against 2 m/s of wind over [2, 8] s: measured 6.0 mm RMSE with the D3
+    # default (the slower literal adaptation needs more than the earlier 2.5 s flight)
+    assert s["rmse_m"] < 0.02, s
 
 
 def test_rotorpy_flags_without_the_plant_are_refused(capsys):
