@@ -25,8 +25,8 @@ def _vehicle_with_linear_drag(a_xy: float):
 def test_recovers_added_linear_drag():
     """Adding a known linear drag Δa to the plant moves the identified c_l + c_q|v| by Δa.
 
-    The identification also absorbs the attitude-lag force (docs/paper-notes.md §1b), which is the same
-    for both vehicles, so the *difference* of the identified observable sums is the drag that
+    The identification also absorbs the attitude-lag force (docs/paper-notes.md §1b), which is the
+    same for both vehicles, so the *difference* of the identified observable sums is the drag that
     was added. Tolerance 15 %: the feed-forward acts through the closed loop and the cost is
     one noisy flight per evaluation.
     """

@@ -20,7 +20,8 @@ from l1track.control.l1_design import (
 )
 
 MASS_KG = 1.0
-# The paper's gains, weight-normalised (docs/paper-notes.md §1, reading (b)), converted to SI for m = 1 kg.
+# The paper's gains, weight-normalised (docs/paper-notes.md §1, reading (b)), converted to SI for
+# m = 1 kg.
 K_I = si_gains_from_normalised(0.129, MASS_KG)
 K_P = si_gains_from_normalised(0.377, MASS_KG)
 K_D = si_gains_from_normalised(0.202, MASS_KG)

@@ -11,8 +11,8 @@ Fitted (log-parameters, box-bounded to plausible physical ranges):
 - ``aero.quadratic_drag_n_s2_per_m2``: parasitic drag c_q [N s^2/m^2], 0.005 to 0.2.
 
 The motor time constant and the rate-loop gains were probed and barely move the Baseline
-errors (the 10 rad/s attitude loop of K_R dominates the lag, docs/paper-notes.md §1b), so they stay at
-their defaults; the thrust limit is not fitted (Table II has no number at 3.5 rad/s) and is
+errors (the 10 rad/s attitude loop of K_R dominates the lag, docs/paper-notes.md §1b), so they
+stay at their defaults; the thrust limit is not fitted (Table II has no number at 3.5 rad/s) and is
 swept instead (:func:`l1track.experiments.table2.thrust_sweep`).
 
 Cost: sum over the rows of log(RMSE_sim / RMSE_paper)^2, noise-free flights (deterministic).

@@ -4,15 +4,15 @@ Each cost evaluation is one full flight of the Compensative controller on the id
 trajectory (Circle 1 rad/s by default) with feed-forward f_ff = (c_l + c_q |v_d|) v_d, cost =
 the RMSE (31) of that flight; scipy's ``minimize(method="Nelder-Mead")`` does the search.
 
-Non-separability (docs/paper-notes.md §9): on a constant-speed circle only s = c_l + c_q |v_d| at that
-one speed is observable. Measured here: along the line s = const the Circle-1 cost changes by
-less than 1 % for c_q in [-0.15, 0.15] N s^2/m^2, even with the ramp in the cost window (the
-ramp sweeps |v_d| from 0 to Omega r but is short), while the transfer to faster circles changes
-completely. A 2-D search would return wherever Nelder-Mead stops on that flat valley, so this
-module's decision is: **c_q is fixed at 0 and Nelder-Mead identifies c_l (= s)**, a well-posed
-1-D problem with a reproducible answer. ``quadratic_bound > 0`` searches (s, c_q) jointly (c_q
-box-bounded), for the comparison in ``docs/reproduction.md``; ``include_ramp`` adds the ramp to
-the cost window.
+Non-separability (docs/paper-notes.md §9): on a constant-speed circle only s = c_l + c_q |v_d|
+at that one speed is observable. Measured here: along the line s = const the Circle-1 cost
+changes by less than 1 % for c_q in [-0.15, 0.15] N s^2/m^2, even with the ramp in the cost
+window (the ramp sweeps |v_d| from 0 to Omega r but is short), while the transfer to faster
+circles changes completely. A 2-D search would return wherever Nelder-Mead stops on that flat
+valley, so this module's decision is: **c_q is fixed at 0 and Nelder-Mead identifies
+c_l (= s)**, a well-posed 1-D problem with a reproducible answer. ``quadratic_bound > 0``
+searches (s, c_q) jointly (c_q box-bounded), for the comparison in ``docs/reproduction.md``;
+``include_ramp`` adds the ramp to the cost window.
 
 Example:
     >>> from l1track.experiments.identify import identify_drag

@@ -22,7 +22,8 @@ from scipy.spatial.transform import Rotation
 
 from l1track.engine.results import FlightResult
 from l1track.logs.flightlog import FlightLog, LogFormat, Series
-from l1track.vehicle.params import GRAVITY_M_S2 as G, Vehicle, default_vehicle
+from l1track.vehicle.params import GRAVITY_M_S2 as G
+from l1track.vehicle.params import Vehicle, default_vehicle
 
 __all__ = ["log_from_simulation"]
 
