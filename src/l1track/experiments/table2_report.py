@@ -1,9 +1,11 @@
 """The text outputs of the Table II reproduction: table2.md, table2.csv, table2.json, report.md.
 
 :func:`l1track.experiments.table2.reproduce` flies and aggregates; this module formats what it
-measured (a :class:`~l1track.experiments.table2.Table2Result`) as Markdown and CSV and writes
-the files. ``l1track.plotting.figures.write_reproduction`` adds the figures and calls
-:func:`write_outputs` with their file names, so the report shows them.
+measured (a :class:`~l1track.experiments.table2_results.Table2Result`) as Markdown and CSV and
+writes the files. It imports the result types from ``table2_results``, never ``table2`` (which
+imports this module), so the two do not form an import cycle.
+``l1track.plotting.figures.write_reproduction`` adds the figures and calls :func:`write_outputs`
+with their file names, so the report shows them.
 
 Example:
     >>> import tempfile
@@ -27,7 +29,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from l1track.experiments.table2 import (
+from l1track.experiments.table2_results import (
     ADAPTATION_GAIN,
     COLUMNS,
     LABELS,

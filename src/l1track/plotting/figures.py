@@ -253,7 +253,7 @@ def thrust_sweep_figure(
 
 def reproduction_figures(res: Any) -> dict[str, Any]:
     """Figs. 1-3, the speed envelope and the T/W sweep of a Table2Result, by file stem."""
-    from l1track.experiments.table2 import LABELS
+    from l1track.experiments.table2_results import LABELS
 
     figs: dict[str, Any] = {}
     if 3.5 in res.flights:
