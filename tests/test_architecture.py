@@ -58,3 +58,21 @@ def test_nothing_imports_cli():
     for path in SRC.rglob("*.py"):
         if path.relative_to(SRC).parts[0] not in ("cli", "cli.py"):
             assert "cli" not in _imports(path), path
+
+
+def test_only_plotting_and_cli_import_matplotlib():
+    """Figures belong in plotting/ (issue 9): the layers below it never import matplotlib."""
+    bad = []
+    for path in SRC.rglob("*.py"):
+        pkg = path.relative_to(SRC).parts[0]
+        if pkg in ("plotting", "cli"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            if any(n == "matplotlib" or n.startswith("matplotlib.") for n in names):
+                bad.append(str(path.relative_to(SRC)))
+    assert not bad, bad

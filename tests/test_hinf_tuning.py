@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 
 from l1track.analysis import hinf_tuning
 from l1track.analysis.hinf_norm import hinf_norm, hinf_norm_hamiltonian
-from l1track.analysis.hinf_result import TuningResult, bode_figure
+from l1track.analysis.hinf_result import TuningResult
 from l1track.analysis.hinf_tuning import evaluate_gains, tune_baseline
 from l1track.analysis.hinf_types import (
     GRAVITY_M_S2,
@@ -34,6 +34,7 @@ from l1track.analysis.lowfit import (
     second_order_lag,
 )
 from l1track.analysis.weights import TABLE_I_WQ, TABLE_I_WS, makeweight
+from l1track.plotting.tuning import bode_figure
 
 NORMALISED = GainReading.WEIGHT_NORMALISED
 LAG = first_order_lag(0.1)  # roll/pitch bandwidth of about 10 rad/s (docs/paper-notes.md §1b)
@@ -313,3 +314,19 @@ def test_bode_figure() -> None:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png")
     assert buffer.getvalue()[:4] == b"\x89PNG"
+
+
+def test_loop_magnitudes_peak_at_the_norms() -> None:
+    """max |W S| and max |W Q| on a dense grid reach gamma_S and gamma_Q (the figure's data).
+
+    Tolerance: the grid (20,000 points over 1e-4..1e4 rad/s) may miss the peak by < 0.5 %, and
+    cannot exceed the norm by more than the norm's own relative accuracy (1e-3).
+    """
+    r = evaluate_gains(PUBLISHED_GAINS, mass_kg=1.0, attitude_model=LAG, cross_check=False)
+    m = r.loop_magnitudes(np.geomspace(1e-4, 1e4, 20_000))
+    for loop, bound, gamma in (
+        (m.sensitivity, m.sensitivity_bound, r.gamma_S),
+        (m.control, m.control_bound, r.gamma_Q),
+    ):
+        peak = float(np.max(loop / bound))
+        assert gamma * 0.995 <= peak <= gamma * 1.001, (peak, gamma)

@@ -4,9 +4,11 @@ For a per-axis plant and the choices of :mod:`l1track.analysis.hinf_types`, ``_P
 holds everything fixed during one synthesis as polynomials and evaluates ``||W_S S||_inf``,
 ``||W_Q Q||_inf`` and the stacked norm of given gains; :class:`TuningResult` is what
 :func:`~l1track.analysis.hinf_tuning.tune_baseline` and
-:func:`~l1track.analysis.hinf_tuning.evaluate_gains` return, and :func:`bode_figure` draws
-``|S|`` and ``|Q|`` of a result against their bounds. The formulas are in the docstring of
-:mod:`l1track.analysis.hinf_tuning` and in ``docs/tuning.md``.
+:func:`~l1track.analysis.hinf_tuning.evaluate_gains` return, and
+:meth:`TuningResult.loop_magnitudes` gives ``|S|`` and ``|Q|`` of a result and their bounds
+(:func:`l1track.plotting.tuning.bode_figure` draws them; analysis does not import
+matplotlib). The formulas are in the docstring of :mod:`l1track.analysis.hinf_tuning` and in
+``docs/tuning.md``.
 """
 
 from __future__ import annotations
@@ -15,7 +17,6 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import control
 import numpy as np
@@ -43,10 +44,7 @@ from l1track.analysis.hinf_types import (
 )
 from l1track.analysis.weights import WeightSpec, makeweight
 
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
-__all__ = ["TuningResult", "bode_figure"]
+__all__ = ["LoopMagnitudes", "TuningResult"]
 
 FloatArray = NDArray[np.float64]
 
@@ -205,6 +203,25 @@ class _Problem:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
+class LoopMagnitudes:
+    """|S| and |Q| of one closed loop on a frequency grid, with their bounds 1/|W_S|, 1/|W_Q|.
+
+    Attributes:
+        frequency_rad_s: the grid [rad/s], shape (N,).
+        sensitivity: |S(jw)| from p_d to e_p [-], shape (N,).
+        sensitivity_bound: 1/|W_S(jw)| (the requirement |S| <= it) [-], shape (N,).
+        control: |Q(jw)| from p_d to u, shape (N,), in N/m (SI reading) or (m g)/m.
+        control_bound: 1/|W_Q(jw)|, shape (N,), same units as ``control``.
+    """
+
+    frequency_rad_s: FloatArray
+    sensitivity: FloatArray
+    sensitivity_bound: FloatArray
+    control: FloatArray
+    control_bound: FloatArray
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
 class TuningResult:
     """Gains and achieved H-infinity levels of one synthesis (or one evaluation of given gains).
 
@@ -292,6 +309,42 @@ class TuningResult:
         """The gains per unit weight m g (SI gain / (m g))."""
         return self.plant.to_normalised(self.gains)
 
+    def loop_magnitudes(self, frequency_rad_s: FloatArray) -> LoopMagnitudes:
+        """|S|, |Q| and their bounds on a frequency grid (what a Bode plot of the result shows).
+
+        Args:
+            frequency_rad_s: frequencies [rad/s], shape (N,), positive.
+
+        Returns:
+            A :class:`LoopMagnitudes`.
+
+        Example:
+            >>> import numpy as np
+            >>> from l1track.analysis.hinf_tuning import PUBLISHED_GAINS, evaluate_gains
+            >>> from l1track.analysis.lowfit import first_order_lag
+            >>> r = evaluate_gains(PUBLISHED_GAINS, mass_kg=1.0,
+            ...                    attitude_model=first_order_lag(0.1), cross_check=False)
+            >>> m = r.loop_magnitudes(np.geomspace(1e-3, 1e3, 2000))
+            >>> bool(np.max(m.sensitivity / m.sensitivity_bound) <= r.gamma_S * 1.001)
+            True
+        """
+        w = np.asarray(frequency_rad_s, dtype=np.float64)
+        s = 1j * w
+        problem = self._problem()
+        s_num, s_den, q_num, q_den = problem.polys(self.gains)
+        (ws_num, ws_den), (wq_num, wq_den) = problem.ws, problem.wq
+
+        def mag(num: FloatArray, den: FloatArray) -> FloatArray:
+            return np.asarray(np.abs(np.polyval(num, s) / np.polyval(den, s)), dtype=np.float64)
+
+        return LoopMagnitudes(
+            frequency_rad_s=w,
+            sensitivity=mag(s_num, s_den),
+            sensitivity_bound=mag(ws_den, ws_num),
+            control=mag(q_num, q_den),
+            control_bound=mag(wq_den, wq_num),
+        )
+
     def _problem(self) -> _Problem:
         return _Problem(
             plant=self.plant,
@@ -348,54 +401,3 @@ class TuningResult:
             "n_starts": self.n_starts,
             "seed": self.seed,
         }
-
-
-def bode_figure(
-    result: TuningResult,
-    *,
-    w_min_rad_s: float = 1e-3,
-    w_max_rad_s: float = 1e3,
-    n_points: int = 800,
-) -> Figure:
-    """|S| and |Q| of a result against their bounds 1/|W_S| and 1/|W_Q| (log-log).
-
-    Args:
-        result: a tuning or evaluation result.
-        w_min_rad_s, w_max_rad_s: frequency range [rad/s].
-        n_points: number of frequencies.
-
-    Returns:
-        A matplotlib Figure with two axes (S on the left, Q on the right). It is created with
-        ``matplotlib.figure.Figure`` (no pyplot state; saving uses the Agg renderer).
-
-    Example:
-        >>> from l1track.analysis.hinf_tuning import PUBLISHED_GAINS, evaluate_gains
-        >>> from l1track.analysis.lowfit import first_order_lag
-        >>> r = evaluate_gains(PUBLISHED_GAINS, mass_kg=1.0, attitude_model=first_order_lag(0.1),
-        ...                    cross_check=False)
-        >>> len(bode_figure(r, n_points=50).axes)
-        2
-    """
-    from matplotlib.figure import Figure
-
-    problem = result._problem()
-    w = np.geomspace(w_min_rad_s, w_max_rad_s, n_points)
-    s = 1j * w
-    s_num, s_den, q_num, q_den = problem.polys(result.gains)
-    fig = Figure(figsize=(10.0, 4.0), layout="constrained")
-    units_q = "N/m" if result.reading is GainReading.SI else "(m g)/m"
-    panels = (
-        ("S: p_d -> e_p", s_num, s_den, problem.ws, result.gamma_S, "|S| [-]"),
-        ("Q: p_d -> u", q_num, q_den, problem.wq, result.gamma_Q, f"|Q| [{units_q}]"),
-    )
-    for ax, (title, num, den, (wn, wd), gamma, ylabel) in zip(
-        fig.subplots(1, 2), panels, strict=True
-    ):
-        ax.loglog(w, np.abs(np.polyval(num, s) / np.polyval(den, s)), label="closed loop")
-        ax.loglog(w, np.abs(np.polyval(wd, s) / np.polyval(wn, s)), "k--", label="1/|W| (bound)")
-        ax.set_title(f"{title}   gamma = {gamma:.3g}")
-        ax.set_xlabel("frequency [rad/s]")
-        ax.set_ylabel(ylabel)
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(loc="lower right")
-    return fig

@@ -57,7 +57,7 @@ from numpy.typing import NDArray
 from scipy import optimize
 
 from l1track.analysis.hinf_norm import NormEstimate, hinf_norm, hinf_norm_hamiltonian
-from l1track.analysis.hinf_result import TuningResult, _Problem, bode_figure
+from l1track.analysis.hinf_result import LoopMagnitudes, TuningResult, _Problem
 from l1track.analysis.hinf_types import (
     DEFAULT_REFERENCE_FILTER_S,
     GRAVITY_M_S2,
@@ -90,13 +90,13 @@ __all__ = [
     "AxisPlant",
     "ControlSignal",
     "GainReading",
+    "LoopMagnitudes",
     "NormEstimate",
     "Objective",
     "PidGains",
     "TuningResult",
     "VelocityReference",
     "WeightRole",
-    "bode_figure",
     "evaluate_gains",
     "hinf_norm",
     "hinf_norm_hamiltonian",

@@ -317,10 +317,10 @@ def _add_tune(sub: Any) -> None:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from l1track.analysis.hinf_result import bode_figure
     from l1track.analysis.hinf_types import GainReading
     from l1track.experiments.tuning import tune_for_vehicle
     from l1track.io.config import RunConfig, load_config
+    from l1track.plotting.tuning import bode_figure
 
     cfg = _with_preset(load_config(args.config) if args.config else RunConfig(), args.vehicle)
     out = _writable_dir(args.out) if args.out else None
