@@ -506,9 +506,7 @@ def _add_sweep(sub: Any) -> None:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
-
+    from l1track.experiments.progress import ProgressBar
     from l1track.experiments.sweep import run_sweep
     from l1track.experiments.sweep_spec import load_sweep
     from l1track.io.config import config_from_dict
@@ -519,17 +517,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise UsageError(f"--chunk-size {args.chunk_size}: must be >= 1")
     spec = load_sweep(args.spec, build_config=config_from_dict)
     out = _writable_dir(args.out)
-    bar = Progress(
-        "sweep",
-        BarColumn(),
-        MofNCompleteColumn(),
-        "chunks",
-        TimeRemainingColumn(),
-        console=Console(stderr=True),
-        disable=not sys.stderr.isatty(),
-    )
-    with bar:
-        task = bar.add_task("sweep", total=None)
+    with ProgressBar(
+        enabled=sys.stderr.isatty(),
+        total=None,
+        description="sweep",
+        unit="chunks",
+        show_remaining=True,
+    ) as bar:
         res = run_sweep(
             spec,
             out,
@@ -537,7 +531,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             scheduler=args.scheduler,
             local_workers=args.local_workers,
             chunk_size=args.chunk_size,
-            progress=lambda done, total: bar.update(task, completed=done, total=total),
+            progress=lambda done, total: bar.update(completed=done, total=total),
         )
     for w in res.warnings:
         print(f"l1track sweep: warning: {w}", file=sys.stderr)

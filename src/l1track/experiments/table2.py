@@ -24,7 +24,6 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -33,6 +32,7 @@ from l1track.engine.options import Noise
 from l1track.engine.results import FlightResult
 from l1track.engine.simulate import simulate
 from l1track.experiments.identify import IdentificationResult, compensative_config, identify_drag
+from l1track.experiments.progress import ProgressBar
 from l1track.experiments.runner import FlightSpec, fly_many
 from l1track.experiments.table2_report import write_outputs
 from l1track.experiments.table2_results import (
@@ -89,45 +89,6 @@ def controllers(identification: IdentificationResult | None) -> dict[str, Contro
         kind=ControllerKind.ADAPTIVE, l1=L1Params.weight_normalised(WN_ADAPTATION_GAIN)
     )
     return out
-
-
-class _Progress:
-    """A rich progress bar over flights (or nothing)."""
-
-    def __init__(self, enabled: bool, total: int) -> None:
-        self._bar: Any = None
-        self._task: Any = None
-        if enabled:
-            from rich.console import Console
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
-
-            self._bar = Progress(
-                "[progress.description]{task.description}",
-                BarColumn(),
-                MofNCompleteColumn(),
-                TimeElapsedColumn(),
-                console=Console(stderr=True),
-                transient=False,
-            )
-            self._bar.start()
-            self._task = self._bar.add_task("flights", total=total)
-
-    def stage(self, text: str) -> None:
-        if self._bar is not None:
-            self._bar.update(self._task, description=text)
-
-    def advance(self, k: int) -> None:
-        if self._bar is not None:
-            self._bar.advance(self._task, k)
-
-    def grow(self, k: int) -> None:
-        if self._bar is not None:
-            total = self._bar.tasks[0].total or 0
-            self._bar.update(self._task, total=total + k)
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.stop()
 
 
 def hover_gain_scan(
@@ -290,7 +251,7 @@ def reproduce(
     t0 = time.perf_counter()
     veh = vehicle if vehicle is not None else default_vehicle()
     n_table = len(rows) * len(COLUMNS) * repeats
-    bar = _Progress(progress, n_table + 60)
+    bar = ProgressBar(enabled=progress, total=n_table + 60, description="flights")
     bar.stage("identify (Nelder-Mead)")
     ident = identify_drag(vehicle=veh)
     bar.advance(60)
