@@ -25,8 +25,6 @@ __all__ = [
     "exp_so3",
     "hat",
     "log_so3",
-    "orthonormalize",
-    "quat_multiply",
     "quat_to_rot",
     "quat_to_rot_entries",
     "quat_to_rot_into",
@@ -147,17 +145,6 @@ def rot_to_quat(R: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a * b`` of scalar-last quaternions."""
-    out = np.empty(4)
-    out[3] = a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2]
-    out[0] = a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1]
-    out[1] = a[3] * b[1] - a[0] * b[2] + a[1] * b[3] + a[2] * b[0]
-    out[2] = a[3] * b[2] + a[0] * b[1] - a[1] * b[0] + a[2] * b[3]
-    return out
-
-
-@njit(cache=True)
 def exp_so3(w: np.ndarray) -> np.ndarray:
     """Rotation ``exp(S(w))`` (Rodrigues), accurate near ``|w| = 0``."""
     th = np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
@@ -173,19 +160,24 @@ def exp_so3(w: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def log_so3(R: np.ndarray) -> np.ndarray:
-    """Rotation vector ``w`` with ``exp(S(w)) = R``, ``|w| <= pi``; robust near 0 and pi."""
+    """Rotation vector ``w`` with ``exp(S(w)) = R``, ``|w| <= pi``; accurate near 0 and pi.
+
+    The angle is ``atan2(|vee(R)|, (tr R - 1) / 2)`` (``vee(R) = sin(th) n``), accurate at every
+    angle, unlike ``arccos`` near 0 and pi. Within 1e-4 rad of pi the axis comes from the
+    symmetric part ``(R + R^T) / 2 = cos(th) I + (1 - cos(th)) n n^T`` and its sign from
+    ``vee(R)``; at pi exactly both signs are the same rotation.
+    """
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    c = min(1.0, max(-1.0, c))
-    th = np.arccos(c)
+    v = vee(R)
+    s = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    th = np.arctan2(s, c)
     out = np.empty(3)
     if th < 1e-6:
-        v = vee(R)
         for i in range(3):
-            out[i] = v[i] * (1.0 + th * th / 6.0)
+            out[i] = v[i] * (1.0 + th * th / 6.0)  # th / sin(th) to O(th^4)
         return out
     if np.pi - th < 1e-4:
-        # Near pi: axis from the symmetric part, R + I = 2 n n^T (approximately).
-        B = 0.5 * (R + R.T) + (1.0 - c) * 0.0 * np.eye(3)
+        B = 0.5 * (R + R.T)
         d0 = B[0, 0] - c
         d1 = B[1, 1] - c
         d2 = B[2, 2] - c
@@ -203,18 +195,15 @@ def log_so3(R: np.ndarray) -> np.ndarray:
             n[0] = B[0, 2] / ((1.0 - c) * n[2])
             n[1] = B[1, 2] / ((1.0 - c) * n[2])
         nn = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
-        v = vee(R)
-        # choose the sign consistent with the (small) skew part
+        # the sign consistent with the (small) skew part
         sgn = 1.0
         if v[0] * n[0] + v[1] * n[1] + v[2] * n[2] < 0.0:
             sgn = -1.0
         for i in range(3):
             out[i] = sgn * th * n[i] / nn
         return out
-    v = vee(R)
-    k = th / np.sin(th)
     for i in range(3):
-        out[i] = k * v[i]
+        out[i] = th * v[i] / s
     return out
 
 
@@ -236,18 +225,4 @@ def attitude_error_vector(R_e: np.ndarray, K_R: np.ndarray) -> np.ndarray:
     out[0] = e[0]
     out[1] = e[1]
     out[2] = e[2]
-    return out
-
-
-@njit(cache=True)
-def orthonormalize(R: np.ndarray) -> np.ndarray:
-    """Nearest rotation to ``R`` by Gram-Schmidt on the columns (used for inputs only)."""
-    out = np.empty((3, 3))
-    a = R[:, 0] / np.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2 + R[2, 0] ** 2)
-    b = R[:, 1] - (a[0] * R[0, 1] + a[1] * R[1, 1] + a[2] * R[2, 1]) * a
-    b = b / np.sqrt(b[0] ** 2 + b[1] ** 2 + b[2] ** 2)
-    c = np.cross(a, b)
-    out[:, 0] = a
-    out[:, 1] = b
-    out[:, 2] = c
     return out
