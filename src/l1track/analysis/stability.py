@@ -55,11 +55,6 @@ from l1track.control.l1_design import (
     zoh_discretize,
 )
 
-_VELOCITY_ROWS = slice(6, 9)  # rows of v in x_e = [x_i, p, v]
-_DECAY_EXPONENT = 40.0  # default horizon t_final = 40 / |max Re λ|: the slowest mode is e^-40 there
-_STEPS_PER_FASTEST_TIME = 64  # first step = 1 / (64 max|λ|): trapezoid error ~ 2e-5 of the area
-_STEPS_PER_SEGMENT = 2048  # the automatic grid doubles its step every 2048 steps
-
 
 class Check(StrEnum):
     """Names of the stability conditions checked by :func:`check_design`."""

@@ -1,4 +1,6 @@
-"""No two l1track modules import each other, directly or through others (issue 9, point 7).
+"""Code hygiene (issue 9, point 7): no import cycles, no dead private module constants.
+
+No two l1track modules import each other, directly or through others.
 
 Imports inside functions count too: a cycle hidden in a function (``table2`` importing
 ``table2_report`` when needed, which imports ``table2``) is still a cycle. The one allowed
@@ -9,6 +11,7 @@ exception is the CLI package: its plugins (``cli/logs.py``, ...) import ``UsageE
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "l1track"
@@ -88,3 +91,21 @@ def test_no_import_cycles_outside_the_cli_plugins():
         if not all(m == "l1track.cli" or m.startswith("l1track.cli.") for m in c)
     ]
     assert not bad, bad
+
+
+def test_no_dead_private_module_constants():
+    """A module-level ``_NAME = ...`` that its module never reads is dead (copies drift)."""
+    dead = []
+    for path in SRC.rglob("*.py"):
+        text = path.read_text()
+        for node in ast.parse(text).body:
+            names: list[str] = []
+            if isinstance(node, ast.Assign):
+                names = [t.id for t in node.targets if isinstance(t, ast.Name)]
+            elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+                names = [node.target.id]
+            for name in names:
+                private = name.startswith("_") and not name.startswith("__")
+                if private and len(re.findall(rf"\b{re.escape(name)}\b", text)) == 1:
+                    dead.append(f"{path.relative_to(SRC)}: {name}")
+    assert not dead, dead
