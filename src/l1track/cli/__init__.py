@@ -1,6 +1,10 @@
-"""Command line: parses arguments and calls the library.
+"""Command line: parses arguments, reads the files named by flags, calls the library, writes.
 
-The core subcommands are here; each module of this package that defines
+Besides parsing, this module reads and validates the ``--gains`` and ``--feedforward`` files
+(``_load_gains``, ``_with_feedforward``), refuses unwritable ``--out`` folders before flying
+(``_writable_dir``) and writes the output files (``summary.json``, ``tuning.json``, and
+``gains.toml`` formatted here with an f-string); the configuration files themselves are read by
+:mod:`l1track.io.config`. The core subcommands are here; each module of this package that defines
 ``register(subparsers)`` adds its own (for example ``cli/logs.py`` for ``l1track log``), so a
 subcommand group lives in one file. Those modules use :class:`UsageError` and the helpers here.
 
