@@ -57,7 +57,7 @@ def test_fly_plant_rotorpy_prints_fly_keys_and_flies_in_wind(capsys):
         "0",
         "0",
     )
-    _, ref = _fly(capsys, "--duration", "2.5", "--trajectory", "hover")
+    _, ref = _fly(capsys, "--duration", "8", "--trajectory", "hover")
     assert rc == 0
     assert set(s) >= set(ref) - {"feedforward"} >= FLY_KEYS - {"feedforward"}
     assert s["status"] == "completed" and s["plant"] == "rotorpy" and s["wind"] == "constant"

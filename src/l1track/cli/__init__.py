@@ -1,6 +1,10 @@
-"""Command line: parses arguments and calls the library.
+"""Command line: parses arguments, reads the files named by flags, calls the library, writes.
 
-The core subcommands are here; each module of this package that defines
+Besides parsing, this module reads and validates the ``--gains`` and ``--feedforward`` files
+(``_load_gains``, ``_with_feedforward``), refuses unwritable ``--out`` folders before flying
+(``_writable_dir``) and writes the output files (``summary.json``, ``tuning.json``, and
+``gains.toml`` formatted here with an f-string); the configuration files themselves are read by
+:mod:`l1track.io.config`. The core subcommands are here; each module of this package that defines
 ``register(subparsers)`` adds its own (for example ``cli/logs.py`` for ``l1track log``), so a
 subcommand group lives in one file. Those modules use :class:`UsageError` and the helpers here.
 
@@ -337,10 +341,10 @@ def _add_tune(sub: Any) -> None:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from l1track.analysis.hinf_result import bode_figure
     from l1track.analysis.hinf_types import GainReading
     from l1track.experiments.tuning import tune_for_vehicle
     from l1track.io.config import RunConfig, load_config
+    from l1track.plotting.tuning import bode_figure
 
     cfg = _with_preset(load_config(args.config) if args.config else RunConfig(), args.vehicle)
     out = _writable_dir(args.out) if args.out else None
@@ -526,9 +530,7 @@ def _add_sweep(sub: Any) -> None:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
-
+    from l1track.experiments.progress import ProgressBar
     from l1track.experiments.sweep import run_sweep
     from l1track.experiments.sweep_spec import load_sweep
     from l1track.io.config import config_from_dict
@@ -539,17 +541,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise UsageError(f"--chunk-size {args.chunk_size}: must be >= 1")
     spec = load_sweep(args.spec, build_config=config_from_dict)
     out = _writable_dir(args.out)
-    bar = Progress(
-        "sweep",
-        BarColumn(),
-        MofNCompleteColumn(),
-        "chunks",
-        TimeRemainingColumn(),
-        console=Console(stderr=True),
-        disable=not sys.stderr.isatty(),
-    )
-    with bar:
-        task = bar.add_task("sweep", total=None)
+    with ProgressBar(
+        enabled=sys.stderr.isatty(),
+        total=None,
+        description="sweep",
+        unit="chunks",
+        show_remaining=True,
+    ) as bar:
         res = run_sweep(
             spec,
             out,
@@ -557,7 +555,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             scheduler=args.scheduler,
             local_workers=args.local_workers,
             chunk_size=args.chunk_size,
-            progress=lambda done, total: bar.update(task, completed=done, total=total),
+            progress=lambda done, total: bar.update(completed=done, total=total),
         )
     for w in res.warnings:
         print(f"l1track sweep: warning: {w}", file=sys.stderr)
