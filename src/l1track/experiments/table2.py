@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -69,6 +70,30 @@ __all__ = [
     "speed_envelope",
     "thrust_sweep",
 ]
+
+
+def column_checks(
+    configs: dict[str, ControllerConfig], vehicle: Vehicle
+) -> dict[str, dict[str, Any]]:
+    """``l1track check``'s verdict for each column's controller on the reproduction vehicle.
+
+    The delay margin is the attitude-lag loop's: with the L1 law for the adaptive columns, of
+    the PID alone for the others.
+    """
+    from l1track.analysis.design_checks import axis_loop_from_config, check_configuration
+    from l1track.analysis.lag_loop import analyse_axis_loop
+
+    out: dict[str, dict[str, Any]] = {}
+    for name, cfg in configs.items():
+        rep = check_configuration(vehicle, cfg)
+        lag = analyse_axis_loop(axis_loop_from_config(vehicle, cfg))
+        adaptive = cfg.kind is ControllerKind.ADAPTIVE
+        out[name] = {
+            "passed": rep.passed,
+            "failed": [c.name.value for c in rep.failed()],
+            "delay_margin_s": lag.delay_margin_s if adaptive else lag.baseline_delay_margin_s,
+        }
+    return out
 
 
 def trajectory_for(row: Row) -> Circle | Eight:
@@ -298,6 +323,7 @@ def reproduce(
     bar.stage("done")
     bar.close()
     out = Table2Result(
+        checks=column_checks(cfgs, veh),
         rows=results,
         identification=ident,
         repeats=repeats,

@@ -199,6 +199,13 @@ def report_markdown(res: Table2Result) -> str:
         "1 kHz physics, 500 Hz rate loop.",
         "- Crash: ground contact, tilt > 80 deg for 0.3 s, or |p - p_d| > 2 m.",
         f"- Wall time: {res.wall_s:.1f} s.",
+        "- `l1track check` for each column (delay margin of the attitude-lag loop): "
+        + "; ".join(
+            f"{LABELS.get(k, k)}: {'PASS' if v['passed'] else 'FAIL ' + ', '.join(v['failed'])}"
+            f" ({1000 * v['delay_margin_s']:.0f} ms)"
+            for k, v in res.checks.items()
+        )
+        + ".",
     ]
     if res.gain_scan:
         lines += [

@@ -150,6 +150,7 @@ class Table2Result:
     thrust: dict[str, list[tuple[float, float, bool, float]]] = field(default_factory=dict)
     gain_scan: list[dict[str, float]] = field(default_factory=list)
     figures: dict[str, str] = field(default_factory=dict)
+    checks: dict[str, dict[str, Any]] = field(default_factory=dict)
     out_dir: str | None = None
     flights: dict[float, dict[str, FlightResult]] = field(default_factory=dict, repr=False)
 
@@ -174,6 +175,7 @@ class Table2Result:
             ],
             "wall_s": self.wall_s,
             "repeats": self.repeats,
+            "checks": self.checks,
             "identification": self.identification.to_dict(),
             "adaptation_gain": ADAPTATION_GAIN,
             "paper_adaptation_gain": PAPER_ADAPTATION_GAIN,
