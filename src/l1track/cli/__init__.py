@@ -48,11 +48,42 @@ def _with_preset(cfg: Any, name: str | None) -> Any:
     return replace(cfg, vehicle=preset(name))
 
 
-def _writable_dir(path: str) -> Path:
+def _max_flights(value: str) -> int:
+    try:
+        n = int(value)
+    except ValueError:
+        raise UsageError(f"--max-flights {value}: must be an integer >= 1") from None
+    if n < 1:
+        raise UsageError(f"--max-flights {value}: must be an integer >= 1")
+    return n
+
+
+def _add_max_flights(p: Any) -> None:
+    from l1track.io.inputs import DEFAULT_MAX_FLIGHTS
+
+    p.add_argument(
+        "--max-flights",
+        type=_max_flights,
+        metavar="N",
+        default=None,
+        help=f"refuse jobs of more than N flights ({DEFAULT_MAX_FLIGHTS})",
+    )
+
+
+def _check_out(path: str | None) -> Path | None:
+    """``--out`` checked (a folder, or creatable as one) without creating it."""
+    if path is None:
+        return None
+    from l1track.io.inputs import check_out_dir
+
+    return check_out_dir(path)
+
+
+def _writable_dir(path: str | Path) -> Path:
     p = Path(path)
     try:
         p.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
+    except OSError as err:  # raced after the check of _check_out
         raise UsageError(f"--out {path}: cannot create folder ({err.strerror})") from None
     if not os.access(p, os.W_OK):
         raise UsageError(f"--out {path}: folder is not writable")
@@ -113,47 +144,19 @@ def _add_fly(sub: Any) -> None:
 
 
 def _load_gains(spec: str, vehicle: Any) -> Any:
-    from l1track.control.config import BaselineGains, GainUnits
-    from l1track.validation import ConfigError, FieldProblem, read_table_file
-
     if spec == "tuned":
         from l1track.experiments.tuning import baseline_gains_from, tune_for_vehicle
 
         return baseline_gains_from(tune_for_vehicle(vehicle)[0])
-    data = read_table_file(
-        spec, field="--gains", value=spec, missing="file not found (or use 'tuned')"
-    )
-    data = data.get("gains", data)
-    allowed = {"K_P", "K_I", "K_D", "units"}
-    extra = set(data) - allowed - {"gamma_S", "gamma_Q", "stable", "reading", "mass_kg"}
-    if extra:
-        raise ConfigError(
-            FieldProblem(
-                f"--gains {spec}", sorted(extra), f"unknown keys; allowed: {sorted(allowed)}"
-            )
-        )
-    kw: dict[str, Any] = {}
-    for k in ("K_P", "K_I", "K_D"):
-        if k not in data:
-            raise ConfigError(FieldProblem(f"--gains {spec}: {k}", None, "missing"))
-        v = data[k]
-        kw[k] = tuple(v) if isinstance(v, list | tuple) else (float(v),) * 3
-    units = data.get("units", "si")
-    try:
-        kw["units"] = GainUnits(units)
-    except ValueError:
-        raise ConfigError(
-            FieldProblem(
-                f"--gains {spec}: units", units, f"must be one of {[u.value for u in GainUnits]}"
-            )
-        ) from None
-    return BaselineGains(**kw)
+    from l1track.io.inputs import load_gains_file
+
+    return load_gains_file(spec)
 
 
 def _with_feedforward(ctrl: Any, spec: str | None, cfg: Any) -> Any:
     """The controller with the Compensative feed-forward resolved (file, identified, config)."""
     from l1track.control.config import ControllerKind, DragFeedforward
-    from l1track.validation import ConfigError, FieldProblem, read_table_file
+    from l1track.io.inputs import load_feedforward_file
 
     ff = ctrl.feedforward
     unset = ff.linear_n_s_per_m == 0.0 and ff.quadratic_n_s2_per_m2 == 0.0
@@ -167,19 +170,7 @@ def _with_feedforward(ctrl: Any, spec: str | None, cfg: Any) -> Any:
             linear_n_s_per_m=res.linear_n_s_per_m, quadratic_n_s2_per_m2=res.quadratic_n_s2_per_m2
         )
         return replace(ctrl, feedforward=ff)
-    data = read_table_file(
-        spec, field="--feedforward", value=spec, missing="file not found (or 'identified')"
-    )
-    table = data.get("feedforward", data)
-    try:
-        ff = DragFeedforward(
-            linear_n_s_per_m=table["linear_n_s_per_m"],
-            quadratic_n_s2_per_m2=table.get("quadratic_n_s2_per_m2", 0.0),
-        )
-    except KeyError:
-        raise ConfigError(
-            FieldProblem(f"--feedforward {spec}", sorted(table), "needs linear_n_s_per_m")
-        ) from None
+    ff = load_feedforward_file(spec)
     return replace(ctrl, feedforward=ff)
 
 
@@ -199,7 +190,7 @@ def _cmd_fly(args: argparse.Namespace) -> int:
     )
 
     cfg = _with_preset(load_config(args.config) if args.config else RunConfig(), args.vehicle)
-    out = _writable_dir(args.out) if args.out else None
+    out = _check_out(args.out)  # created only once the flight has flown
     ctrl = cfg.controller
     if args.controller:
         ctrl = replace(ctrl, kind=ControllerKind(args.controller))
@@ -254,6 +245,7 @@ def _cmd_fly(args: argparse.Namespace) -> int:
     if out is not None:
         from l1track.plotting.flight import save_flight_figures
 
+        out = _writable_dir(out)
         res.save(out / "flight.npz")
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         summary["figures"] = [str(p) for p in save_flight_figures(res, out)]
@@ -329,7 +321,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     from l1track.io.config import RunConfig, load_config
 
     cfg = _with_preset(load_config(args.config) if args.config else RunConfig(), args.vehicle)
-    out = _writable_dir(args.out) if args.out else None
+    out = _check_out(args.out)
     result, fit = tune_for_vehicle(cfg.vehicle, cfg.controller, reading=GainReading(args.reading))
     d = result.to_dict()
     payload = {
@@ -347,6 +339,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         "details": d,
     }
     if out is not None:
+        out = _writable_dir(out)
         (out / "tuning.json").write_text(json.dumps(payload, indent=2) + "\n")
         (out / "gains.toml").write_text(
             f'units = "{d["reading"]}"\nK_P = {d["K_P"]!r}\nK_I = {d["K_I"]!r}\n'
@@ -388,24 +381,30 @@ def _add_reproduce(sub: Any) -> None:
     )
     p.add_argument("--repeats", type=int, default=3, help="flights per cell, median (3)")
     p.add_argument("--quick", action="store_true", help="one repeat, no speed envelope / T/W sweep")
+    _add_max_flights(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_reproduce)
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from l1track.experiments.table2 import reproduce
+    from l1track.experiments.table2 import COLUMNS, ROWS, reproduce
     from l1track.experiments.table2_report import table_markdown
+    from l1track.io.inputs import check_flight_budget
     from l1track.plotting.figures import write_reproduction
 
     if args.repeats < 1:
         raise UsageError(f"--repeats {args.repeats}: must be >= 1")
-    out = _writable_dir(args.out)
-    t0 = time.perf_counter()
-    res = reproduce(
-        repeats=1 if args.quick else args.repeats,
-        progress=sys.stderr.isatty(),
-        extras=not args.quick,
+    repeats = 1 if args.quick else args.repeats
+    check_flight_budget(
+        len(ROWS) * len(COLUMNS) * repeats,
+        args.max_flights,
+        what=f"reproduce --repeats {args.repeats} (Table II flights)",
     )
+    out = _check_out(args.out)
+    assert out is not None  # internal invariant: --out has a default
+    t0 = time.perf_counter()
+    res = reproduce(repeats=repeats, progress=sys.stderr.isatty(), extras=not args.quick)
+    out = _writable_dir(out)
     res = write_reproduction(replace(res, wall_s=time.perf_counter() - t0), out)
     res = replace(res, wall_s=time.perf_counter() - t0)
     if args.json:
@@ -440,6 +439,10 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     from l1track.io.config import RunConfig, load_config
 
     cfg = _with_preset(load_config(args.config) if args.config else RunConfig(), args.vehicle)
+    if args.out:
+        from l1track.io.inputs import check_out_file
+
+        check_out_file(args.out)
     res = identify_drag(
         trajectory=args.trajectory,
         omega_rad_s=args.omega,
@@ -498,6 +501,7 @@ def _add_sweep(sub: Any) -> None:
         "--local-workers", type=int, metavar="N", help="Dask LocalCluster with N worker processes"
     )
     p.add_argument("--chunk-size", type=int, metavar="N", help="flights per chunk (the spec's)")
+    _add_max_flights(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_sweep)
 
@@ -514,8 +518,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise UsageError(f"--local-workers {args.local_workers}: must be >= 1")
     if args.chunk_size is not None and args.chunk_size < 1:
         raise UsageError(f"--chunk-size {args.chunk_size}: must be >= 1")
-    spec = load_sweep(args.spec, build_config=config_from_dict)
-    out = _writable_dir(args.out)
+    out = _check_out(args.out)  # run_sweep creates it once the spec and the folder check out
+    assert out is not None  # internal invariant: --out is required
+    spec = load_sweep(args.spec, build_config=config_from_dict, max_flights=args.max_flights)
     bar = Progress(
         "sweep",
         BarColumn(),
@@ -597,6 +602,12 @@ def main(argv: list[str] | None = None) -> int:
         if isinstance(err, ConfigError):
             msg = f"l1track: error: {msg}"
         print(msg.replace("\n", " "), file=sys.stderr)
+        return 2
+    except OSError as err:  # a file the checks could not foresee (raced, device full, ...)
+        if debug:
+            raise
+        name = err.filename if err.filename is not None else "file"
+        print(f"l1track: error: {name}: {err.strerror or err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("l1track: interrupted", file=sys.stderr)

@@ -68,7 +68,9 @@ class BaselineGains:
     def __post_init__(self) -> None:
         c = Collector()
         for name in ("K_P", "K_I", "K_D"):
-            c.run(check_vector, f"baseline.{name}", getattr(self, name), 3, nonnegative=True)
+            v = c.run(check_vector, f"baseline.{name}", getattr(self, name), 3, nonnegative=True)
+            if v is not None:  # a scalar is broadcast to three gains, like K_R
+                object.__setattr__(self, name, v)
         c.run(check_positive, "baseline.integrator_limit_m_s", self.integrator_limit_m_s)
         if not isinstance(self.units, GainUnits):
             c.add("baseline.units", self.units, f"must be one of {[u.value for u in GainUnits]}")
@@ -96,7 +98,9 @@ class AttitudeGains:
 
     def __post_init__(self) -> None:
         c = Collector()
-        c.run(check_vector, "attitude.K_R", self.K_R, 3, nonnegative=True)
+        kr = c.run(check_vector, "attitude.K_R", self.K_R, 3, nonnegative=True)
+        if kr is not None:
+            object.__setattr__(self, "K_R", kr)
         if not isinstance(self.use_planned_rate, bool):
             c.add("attitude.use_planned_rate", self.use_planned_rate, "must be true or false")
         c.raise_if_any()
@@ -117,7 +121,9 @@ class RateLoopGains:
     def __post_init__(self) -> None:
         c = Collector()
         for name in ("kp", "ki", "kd"):
-            c.run(check_vector, f"rate_loop.{name}", getattr(self, name), 3, nonnegative=True)
+            v = c.run(check_vector, f"rate_loop.{name}", getattr(self, name), 3, nonnegative=True)
+            if v is not None:
+                object.__setattr__(self, name, v)
         c.run(
             check_positive,
             "rate_loop.integrator_limit_rad",
@@ -191,12 +197,17 @@ class L1Params:
         ag = self.adaptation_gain
         if isinstance(ag, int | float) and not isinstance(ag, bool):
             object.__setattr__(self, "adaptation_gain", (float(ag),) * 5)
-        c.run(check_vector, "l1.adaptation_gain", self.adaptation_gain, 5, positive=True)
+        gam = c.run(check_vector, "l1.adaptation_gain", self.adaptation_gain, 5, positive=True)
+        if gam is not None:  # a list (e.g. from TOML) is stored as a tuple
+            object.__setattr__(self, "adaptation_gain", gam)
         c.run(check_positive, "l1.filter_cutoff_rad_s", self.filter_cutoff_rad_s)
         c.run(check_positive, "l1.predictor_gain", self.predictor_gain)
         c.run(check_positive, "l1.lyapunov_weight", self.lyapunov_weight)
         lo = c.run(check_vector, "l1.theta_lower", self.theta_lower, 5)
         hi = c.run(check_vector, "l1.theta_upper", self.theta_upper, 5)
+        for name, vec in (("theta_lower", lo), ("theta_upper", hi)):
+            if vec is not None:
+                object.__setattr__(self, name, vec)
         if lo is not None and hi is not None:
             for i, (a, b) in enumerate(zip(lo, hi, strict=True)):
                 if not a < b:

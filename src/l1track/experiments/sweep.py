@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import csv
 import enum
+import hashlib
 import io
 import json
 import math
@@ -75,8 +76,10 @@ __all__ = [
     "sweep_from_dict",
 ]
 
-FORMAT = "l1track-sweep/1"
-"""Format tag of the manifest and chunk files."""
+FORMAT = "l1track-sweep/2"
+"""Format tag of the manifest and chunk files (2: chunk files carry ``rows_sha256``)."""
+MANIFEST_FORMATS = ("l1track-sweep/1", FORMAT)
+"""Manifest formats a resume accepts (the manifest's layout did not change in 2)."""
 
 METRICS = (
     "t_end_s",
@@ -88,6 +91,16 @@ METRICS = (
     "max_tilt_deg",
     "steps",
 )
+
+
+ROW_KEYS = ("index", "chunk", "status", "crash_reason", "error", *METRICS)
+"""Keys every row of a chunk file holds (plus the swept parameters)."""
+
+
+def rows_digest(rows: Sequence[dict[str, Any]]) -> str:
+    """SHA-256 of the canonical JSON of a chunk's rows (the chunk file's ``rows_sha256``)."""
+    text = json.dumps(list(rows), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 class SweepStatus(enum.Enum):
@@ -198,7 +211,8 @@ class SweepResult:
         counts: flights by status; failed_chunks: (chunk, reason) of chunks that raised.
         n_chunks: chunks in the sweep; chunks_run: run by this call (the rest were on disk).
         flights_run: flights in the chunks run by this call; wall_s: this call's wall time
-            [s]; warnings: e.g. a resume under another code version.
+            [s]; warnings: e.g. a resume under another code version; chunks_rejected:
+            chunk files on disk that failed verification (checksum, shape) and were rerun.
     """
 
     out: Path
@@ -211,6 +225,7 @@ class SweepResult:
     flights_run: int
     wall_s: float
     warnings: tuple[str, ...] = ()
+    chunks_rejected: int = 0
 
     @property
     def flights_per_second(self) -> float:
@@ -223,6 +238,7 @@ class SweepResult:
             **_summary(self.spec_hash, self.rows, self.counts, self.failed_chunks, self.n_chunks),
             "out": str(self.out),
             "chunks_run": self.chunks_run,
+            "chunks_rejected": self.chunks_rejected,
             "flights_run": self.flights_run,
             "wall_s": self.wall_s,
             "flights_per_second": self.flights_per_second,
@@ -234,7 +250,12 @@ class SweepResult:
         lines = [
             f"{len(self.rows)} flights in {self.n_chunks} chunks: {counts}",
             f"ran {self.chunks_run} chunks ({self.flights_run} flights) in {self.wall_s:.1f} s"
-            + (f", {self.flights_per_second:.1f} flights/s" if self.flights_run else ""),
+            + (f", {self.flights_per_second:.1f} flights/s" if self.flights_run else "")
+            + (
+                f" ({self.chunks_rejected} of them rerun: their files failed verification)"
+                if self.chunks_rejected
+                else ""
+            ),
         ]
         lines += [f"chunk {i} failed: {why}" for i, why in self.failed_chunks]
         lines.append(f"wrote {self.out}/results.csv and summary.json")
@@ -285,19 +306,67 @@ def _csv_text(rows: Sequence[dict[str, Any]], param_keys: Sequence[str]) -> str:
 
 
 # ------------------------------------------------------------------------------- run
-def _read_chunk(path: Path, spec_hash: str, chunk: SweepChunk) -> dict[str, Any] | None:
-    """A chunk file's content if it is intact and belongs to this sweep and chunk."""
+def _read_chunk(
+    path: Path, spec_hash: str, chunk: SweepChunk, param_keys: Sequence[str]
+) -> tuple[dict[str, Any] | None, str]:
+    """A chunk file's content if it verifies, else None and why ('' when there is no file).
+
+    Verified: it parses, has this format, spec hash and chunk index, holds exactly that
+    chunk's flights, every row has every column, and ``rows_sha256`` matches the rows.
+
+    Raises:
+        ConfigError: the chunk's path is a folder (it cannot be rewritten; nothing is removed).
+    """
+    if path.is_dir():
+        raise ConfigError(
+            FieldProblem(str(path), "a folder", "must be a chunk file; remove it to resume")
+        )
+    if not path.exists():
+        return None, ""
     try:
         d = json.loads(path.read_text())
-        ok = (
-            d.get("format") == FORMAT
-            and d.get("spec_hash") == spec_hash
-            and d.get("chunk") == chunk.index
-            and [r["index"] for r in d["rows"]] == [f.index for f in chunk.flights]
-        )
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-    return d if ok else None
+    except (OSError, ValueError):
+        return None, "unreadable"
+    if not isinstance(d, dict):
+        return None, "not a chunk record"
+    rows = d.get("rows")
+    need = (*ROW_KEYS, *param_keys)
+    if d.get("format") != FORMAT:
+        return None, f"format {d.get('format')!r}"
+    if d.get("spec_hash") != spec_hash or d.get("chunk") != chunk.index:
+        return None, "another sweep or chunk"
+    if d.get("status") not in [s.value for s in ChunkStatus]:
+        return None, "bad status"
+    if not isinstance(rows, list) or not all(
+        isinstance(r, dict) and all(k in r for k in need) for r in rows
+    ):
+        return None, "rows of the wrong shape"
+    if [r["index"] for r in rows] != [f.index for f in chunk.flights]:
+        return None, "other flights"
+    if d.get("rows_sha256") != rows_digest(rows):
+        return None, "checksum mismatch"
+    return d, ""
+
+
+def _manifest_problems(m: Any, spec: SweepSpec) -> list[tuple[str, Any, str]]:
+    """(field, value, allowed) for every field of a manifest of the wrong shape."""
+    if not isinstance(m, dict):
+        return [("", type(m).__name__, "must be a JSON object")]
+    bad: list[tuple[str, Any, str]] = []
+    if m.get("format") not in MANIFEST_FORMATS:
+        bad.append(("format", m.get("format"), f"must be one of {list(MANIFEST_FORMATS)}"))
+    if not isinstance(m.get("spec_hash"), str):
+        bad.append(("spec_hash", m.get("spec_hash"), "must be a SHA-256 string"))
+    cs = m.get("chunk_size")
+    if isinstance(cs, bool) or not isinstance(cs, int) or cs < 1:
+        bad.append(("chunk_size", cs, "must be an integer >= 1"))
+    elif m.get("spec_hash") == spec.spec_hash:
+        n = len(spec.flights)
+        if m.get("n_flights") != n:
+            bad.append(("n_flights", m.get("n_flights"), f"must be {n} (this spec)"))
+        if m.get("n_chunks") != -(-n // cs):
+            bad.append(("n_chunks", m.get("n_chunks"), f"must be {-(-n // cs)} for {n} / {cs}"))
+    return bad
 
 
 def _prepare_out(
@@ -308,6 +377,12 @@ def _prepare_out(
     code = _code_version()
     warnings: list[str] = []
     chunks_dir = out / "chunks"
+    for p in (out, chunks_dir):
+        if p.exists() and not p.is_dir():
+            raise ConfigError(FieldProblem(str(p), "a file", "must be a folder"))
+    for p in (manifest, out / "results.csv", out / "summary.json"):
+        if p.is_dir():
+            raise ConfigError(FieldProblem(str(p), "a folder", "must be a file; remove it"))
     if manifest.exists():
         if not resume:
             raise ConfigError(
@@ -317,10 +392,20 @@ def _prepare_out(
             )
         try:
             m = json.loads(manifest.read_text())
-        except ValueError:
+            bad = _manifest_problems(m, spec)
+        except (OSError, ValueError):
+            m, bad = {}, [("", "unreadable", "must be a JSON sweep manifest")]
+        if bad:
+            fix = (
+                "(delete it and --resume again to rebuild it from this spec, keeping "
+                "every chunk file that verifies)"
+            )
             raise ConfigError(
-                FieldProblem(str(manifest), "unreadable", "not a sweep manifest")
-            ) from None
+                [
+                    FieldProblem(f"{manifest}" + (f": {f}" if f else ""), v, f"{a} {fix}")
+                    for f, v, a in bad
+                ]
+            )
         if m.get("spec_hash") != spec.spec_hash:
             raise ConfigError(
                 FieldProblem(
@@ -348,7 +433,12 @@ def _prepare_out(
             stale.unlink(missing_ok=True)
         return chunks_dir, warnings, int(chunk_size)
     chunk_size = spec.chunk_size if requested is None else requested
-    chunks_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        chunks_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ConfigError(
+            FieldProblem("--out", str(out), f"cannot create folder ({err.strerror})")
+        ) from None
     meta = {
         "format": FORMAT,
         "spec_hash": spec.spec_hash,
@@ -429,10 +519,18 @@ def _run(
     chunks_dir, warnings, size = _prepare_out(spec, out, resume, n)
     chunks = spec.chunks(size)
     records: dict[int, dict[str, Any]] = {}
+    unverified: dict[str, int] = {}
     for ch in chunks:
-        d = _read_chunk(chunks_dir / f"chunk-{ch.index:06d}.json", spec.spec_hash, ch)
+        path = chunks_dir / f"chunk-{ch.index:06d}.json"
+        d, why = _read_chunk(path, spec.spec_hash, ch, spec.param_keys)
         if d is not None and d["status"] == ChunkStatus.DONE.value:
             records[ch.index] = d
+        elif why:
+            unverified[why] = unverified.get(why, 0) + 1
+    rejected = sum(unverified.values())
+    if rejected:
+        whys = ", ".join(f"{n} {w}" for w, n in sorted(unverified.items()))
+        warnings.append(f"{rejected} chunk file(s) failed verification ({whys}); rerunning them")
     todo = [ch for ch in chunks if ch.index not in records]
 
     def finish(ch: SweepChunk, metrics: list[dict[str, Any]] | None, err: str, wall: float):
@@ -452,6 +550,7 @@ def _run(
             "status": (ChunkStatus.DONE if ok else ChunkStatus.FAILED).value,
             "error": err,
             "wall_s": wall,
+            "rows_sha256": rows_digest(rows),
             "rows": rows,
         }
         _write_atomic(chunks_dir / f"chunk-{ch.index:06d}.json", json.dumps(rec) + "\n")
@@ -500,6 +599,7 @@ def _run(
         flights_run=sum(len(ch.flights) for ch in todo),
         wall_s=wall,
         warnings=tuple(warnings),
+        chunks_rejected=rejected,
     )
 
 

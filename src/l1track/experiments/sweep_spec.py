@@ -36,6 +36,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,6 +57,8 @@ __all__ = [
 ]
 
 DEFAULT_CHUNK_SIZE = 64
+DEFAULT_MAX_FLIGHTS = 100_000
+"""Largest expansion :func:`sweep_from_dict` builds unless told otherwise (``max_flights``)."""
 SECTIONS = ("vehicle", "controller", "noise", "crash", "flight", "trajectory")
 TRAJECTORIES: dict[str, type] = {"circle": Circle, "eight": Eight, "hover": Hover}
 
@@ -178,7 +181,11 @@ def _origin(field_name: str, origins: dict[str, str]) -> str:
 
 
 def sweep_from_dict(
-    data: dict[str, Any], *, build_config: ConfigBuilder, source: str = ""
+    data: dict[str, Any],
+    *,
+    build_config: ConfigBuilder,
+    source: str = "",
+    max_flights: int | None = None,
 ) -> SweepSpec:
     """Validate and expand a parsed sweep spec; one ConfigError lists every problem.
 
@@ -188,6 +195,8 @@ def sweep_from_dict(
         build_config: validates one flight's configuration tables (vehicle, controller,
             noise, crash, flight), e.g. :func:`l1track.io.config.config_from_dict`.
         source: file name to put in front of every problem.
+        max_flights: refuse, before expanding, a spec of more flights than this (default
+            :data:`DEFAULT_MAX_FLIGHTS`); the count is (cases) x (product of grid lengths).
     """
     problems: dict[str, FieldProblem] = {}
 
@@ -239,6 +248,18 @@ def sweep_from_dict(
             bad(name, value, "unknown section; allowed: " + ", ".join(SECTIONS))
     if problems:
         raise ConfigError(list(problems.values()))
+    n_flights = len(cases) * math.prod(len(v) for v in grid.values())
+    limit = DEFAULT_MAX_FLIGHTS if max_flights is None else max_flights
+    if n_flights > limit:
+        shape = " x ".join([str(len(cases)), *(str(len(v)) for v in grid.values())])
+        raise ConfigError(
+            FieldProblem(
+                f"{source}: grid" if source else "grid",
+                n_flights,
+                f"{shape} = {n_flights:.3g} flights exceed the limit of {limit} "
+                "(pass --max-flights N, or max_flights=, to allow more)",
+            )
+        )
 
     keys: list[str] = []
     for c in cases:
@@ -308,8 +329,10 @@ def sweep_from_dict(
     )
 
 
-def load_sweep(path: str | Path, *, build_config: ConfigBuilder) -> SweepSpec:
+def load_sweep(
+    path: str | Path, *, build_config: ConfigBuilder, max_flights: int | None = None
+) -> SweepSpec:
     """Read, validate and expand a TOML sweep spec (see :func:`sweep_from_dict`)."""
     p = Path(path)
     data = read_table_file(p, field=str(p), value="SPEC.toml")
-    return sweep_from_dict(data, build_config=build_config, source=str(p))
+    return sweep_from_dict(data, build_config=build_config, source=str(p), max_flights=max_flights)

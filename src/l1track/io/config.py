@@ -84,12 +84,15 @@ def _convert(tp: Any, value: Any, key: str, c: Collector) -> Any:
             return None
     if origin in (types.UnionType, typing.Union):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if isinstance(value, list) and len(args) > 1:
+            # e.g. ``float | tuple[float, ...]``: an array goes to the tuple member
+            args = [a for a in args if typing.get_origin(a) is tuple] or args
         return _convert(args[0], value, key, c) if args else value
     if origin is tuple:
         if not isinstance(value, list | tuple):
             if isinstance(value, int | float) and not isinstance(value, bool):
                 return value  # a scalar broadcast by the dataclass's own check
-            c.add(key, value, "must be an array of numbers")
+            c.add(key, value, "must be a number or an array of numbers")
             return None
         return tuple(value)
     if tp is bool:

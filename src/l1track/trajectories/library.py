@@ -17,6 +17,7 @@ Example:
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -238,23 +239,44 @@ class Waypoints:
     def from_csv(cls, path: str | Path, *, heading_rad: float = 0.0) -> Waypoints:
         """Read ``time,x,y,z`` rows (a header line is allowed) [s, m]."""
         rows: list[list[float]] = []
-        with open(path, newline="") as fh:
-            for lineno, rec in enumerate(csv.reader(fh), start=1):
-                if not rec or rec[0].strip().startswith("#"):
-                    continue
-                try:
-                    vals = [float(x) for x in rec]
-                except ValueError:
-                    if lineno == 1:
-                        continue  # header
-                    raise ConfigError(
-                        FieldProblem(f"{path}:{lineno}", rec, "must be four numbers time,x,y,z")
-                    ) from None
-                if len(vals) != 4:
-                    raise ConfigError(
-                        FieldProblem(f"{path}:{lineno}", rec, "must be four numbers time,x,y,z")
-                    )
-                rows.append(vals)
+        p = Path(path)
+        if not p.is_file():
+            what = "is a folder" if p.is_dir() else "file not found"
+            raise ConfigError(FieldProblem("--waypoints", str(p), f"{what}; must be a CSV file"))
+        try:
+            text = p.read_text()
+        except UnicodeDecodeError:
+            raise ConfigError(
+                FieldProblem(str(p), "binary file", "must be UTF-8 CSV rows time,x,y,z")
+            ) from None
+        except OSError as err:
+            raise ConfigError(
+                FieldProblem("--waypoints", str(p), f"cannot read ({err.strerror})")
+            ) from None
+        if "\x00" in text:
+            raise ConfigError(
+                FieldProblem(str(p), "binary file", "must be UTF-8 CSV rows time,x,y,z")
+            )
+        try:
+            records = list(csv.reader(io.StringIO(text, newline="")))
+        except csv.Error as err:
+            raise ConfigError(FieldProblem(str(p), "malformed CSV", str(err))) from None
+        for lineno, rec in enumerate(records, start=1):
+            if not rec or rec[0].strip().startswith("#"):
+                continue
+            try:
+                vals = [float(x) for x in rec]
+            except ValueError:
+                if lineno == 1:
+                    continue  # header
+                raise ConfigError(
+                    FieldProblem(f"{path}:{lineno}", rec, "must be four numbers time,x,y,z")
+                ) from None
+            if len(vals) != 4:
+                raise ConfigError(
+                    FieldProblem(f"{path}:{lineno}", rec, "must be four numbers time,x,y,z")
+                )
+            rows.append(vals)
         arr = np.array(rows, dtype=float).reshape(-1, 4)
         return cls(arr[:, 0], arr[:, 1:], heading_rad=heading_rad)
 
@@ -327,7 +349,8 @@ def check_assumption2(
         ConfigError: naming ``trajectory.<quantity>`` at ``t = ...``.
     """
     check_in_range("duration_s", t_end_s, 0.0, 1.0e5, lo_open=True)
-    times = np.arange(0.0, t_end_s + 0.5 * dt_s, dt_s)
+    # at least two samples, so that a flight shorter than dt_s is checked on [0, dt_s]
+    times = np.arange(0.0, max(t_end_s, dt_s) + 0.5 * dt_s, dt_s)
     rows = _table(traj, times)
     bad = ~np.isfinite(rows)
     if bad.any():
