@@ -52,9 +52,9 @@ def _max_flights(value: str) -> int:
     try:
         n = int(value)
     except ValueError:
-        raise UsageError(f"--max-flights {value}: must be an integer >= 1") from None
+        n = 0
     if n < 1:
-        raise UsageError(f"--max-flights {value}: must be an integer >= 1")
+        raise argparse.ArgumentTypeError(f"{value!r}: must be an integer >= 1")
     return n
 
 

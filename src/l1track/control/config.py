@@ -34,6 +34,9 @@ __all__ = [
 ]
 
 G = 9.81
+GAIN_MAX = 1.0e6
+"""Largest gain accepted (any reading): far beyond any flyable tuning, and small enough that
+the design checks stay finite (a gain of 1e79 overflowed them into LinAlgError)."""
 
 
 class ControllerKind(enum.Enum):
@@ -69,7 +72,9 @@ class BaselineGains:
         c = Collector()
         for name in ("K_P", "K_I", "K_D"):
             v = c.run(check_vector, f"baseline.{name}", getattr(self, name), 3, nonnegative=True)
-            if v is not None:  # a scalar is broadcast to three gains, like K_R
+            if v is not None and max(v) > GAIN_MAX:
+                c.add(f"baseline.{name}", getattr(self, name), f"must be <= {GAIN_MAX:g}")
+            elif v is not None:  # a scalar is broadcast to three gains, like K_R
                 object.__setattr__(self, name, v)
         c.run(check_positive, "baseline.integrator_limit_m_s", self.integrator_limit_m_s)
         if not isinstance(self.units, GainUnits):
@@ -99,7 +104,9 @@ class AttitudeGains:
     def __post_init__(self) -> None:
         c = Collector()
         kr = c.run(check_vector, "attitude.K_R", self.K_R, 3, nonnegative=True)
-        if kr is not None:
+        if kr is not None and max(kr) > GAIN_MAX:
+            c.add("attitude.K_R", self.K_R, f"must be <= {GAIN_MAX:g}")
+        elif kr is not None:
             object.__setattr__(self, "K_R", kr)
         if not isinstance(self.use_planned_rate, bool):
             c.add("attitude.use_planned_rate", self.use_planned_rate, "must be true or false")
@@ -122,7 +129,9 @@ class RateLoopGains:
         c = Collector()
         for name in ("kp", "ki", "kd"):
             v = c.run(check_vector, f"rate_loop.{name}", getattr(self, name), 3, nonnegative=True)
-            if v is not None:
+            if v is not None and max(v) > GAIN_MAX:
+                c.add(f"rate_loop.{name}", getattr(self, name), f"must be <= {GAIN_MAX:g}")
+            elif v is not None:
                 object.__setattr__(self, name, v)
         c.run(
             check_positive,
