@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -159,17 +160,30 @@ def check_out_dir(path: str | Path, *, flag: str = "--out") -> Path:
     if p.exists():
         if not p.is_dir():
             raise ConfigError(FieldProblem(flag, str(p), "is a file; must be a folder"))
-        if not os.access(p, os.W_OK | os.X_OK):
+        if not _can_write_in(p):
             raise ConfigError(FieldProblem(flag, str(p), "folder is not writable"))
         return p
     parent = p.absolute().parent
     while not parent.exists():
         parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+    if not parent.is_dir() or not _can_write_in(parent):
         raise ConfigError(
             FieldProblem(flag, str(p), f"cannot be created ({parent} is not a writable folder)")
         )
     return p
+
+
+def _can_write_in(folder: Path) -> bool:
+    """A file can be created in ``folder`` (tried: permission bits do not tell for root, or
+    for read-only and virtual file systems); the probe file is removed at once."""
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return False
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError:
+        return False
+    return True
 
 
 def check_out_file(path: str | Path, *, flag: str = "--out") -> Path:

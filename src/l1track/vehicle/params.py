@@ -53,16 +53,10 @@ class Aerodynamics:
     def __post_init__(self) -> None:
         c = Collector()
         p = "vehicle.aero."
-        c.run(
-            check_vector, p + "rotor_drag_n_s_per_m", self.rotor_drag_n_s_per_m, 3, nonnegative=True
-        )
-        c.run(
-            check_vector,
-            p + "angular_damping_n_m_s",
-            self.angular_damping_n_m_s,
-            3,
-            nonnegative=True,
-        )
+        for name in ("rotor_drag_n_s_per_m", "angular_damping_n_m_s"):
+            v = c.run(check_vector, p + name, getattr(self, name), 3, nonnegative=True)
+            if v is not None:  # a scalar or a list is stored as a tuple of three
+                object.__setattr__(self, name, v)
         c.run(check_in_range, p + "flex_coupling_n_s", self.flex_coupling_n_s, -10.0, 10.0)
         c.run(check_in_range, p + "offset_coupling_n_s", self.offset_coupling_n_s, -10.0, 10.0)
         c.run(
@@ -153,6 +147,7 @@ class Vehicle:
         c.run(check_in_range, "vehicle.mass_kg", self.mass_kg, 0.0, 1000.0, lo_open=True)
         inertia = c.run(check_vector, "vehicle.inertia_kg_m2", self.inertia_kg_m2, 3, positive=True)
         if inertia is not None:
+            object.__setattr__(self, "inertia_kg_m2", inertia)  # a scalar: three equal moments
             jx, jy, jz = inertia
             # triangle inequality of principal moments: a physical, positive-definite body
             if jx + jy < jz or jy + jz < jx or jx + jz < jy:
