@@ -375,3 +375,24 @@ def test_bad_sweep_spec_leaves_no_folder(tmp_path):
     rc, _, err = _cli(["sweep", str(spec), "--out", str(out), "--local-workers", "0"])
     _refused_in_one_line(rc, err)
     assert not out.exists()
+
+
+def test_folder_or_deeply_nested_file_is_refused_by_name(tmp_path):
+    """A folder where a file belongs, and JSON nested beyond Python's stack (a RecursionError
+    before): named refusals."""
+    with pytest.raises(ConfigError, match="is a folder; must be a file"):
+        read_table_file(tmp_path, field="--gains")
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(ConfigError, match="deep.json = 'unreadable'"):
+        read_table_file(deep, field="--gains")
+    rc, _, err = _cli(["fly", "--gains", str(deep), "--out", str(tmp_path / "o")])
+    _refused_in_one_line(rc, err)
+    assert not (tmp_path / "o").exists()
+
+
+def test_identify_out_is_checked_before_identifying(tmp_path):
+    """`identify --out` naming a folder is refused before the (minutes long) identification."""
+    rc, _, err = _cli(["identify", "--out", str(tmp_path)])
+    _refused_in_one_line(rc, err)
+    assert "is a folder" in err

@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from l1track.control.attitude import planned_attitude, planned_rate
 from l1track.control.config import AttitudeGains, ControllerConfig, ControllerKind
@@ -151,3 +153,46 @@ def test_integrator_integrates_unless_held_by_saturation():
     held = sat[1:, None] & (xi[:-1] * e_p[1:] > 0.0)
     assert held.sum() > 20  # the saturated phase does reach the anti-windup branch
     assert np.all(d_xi[held] == 0.0)
+
+
+@settings(max_examples=300)
+@given(
+    st.floats(-5.0, 45.0),
+    st.floats(-0.3, 0.3),
+    st.floats(-0.3, 0.3),
+    st.floats(-0.1, 0.1),
+)
+def test_mixer_reports_saturation_exactly_when_a_rotor_is_beyond_a_limit(T, tx, ty, tz):
+    """The mixer's flag (fed to the anti-windup and the saturation statistics) is True exactly
+    when the unconstrained allocation M^-1 [T, tau] puts a rotor beyond its upper *or lower*
+    limit. Kills a flag that checks the upper limit only (low-thrust saturation, e.g. in a
+    fast descent, would then integrate through)."""
+    from l1track.dynamics.mixer import mix
+    from l1track.engine.pack import allocation_matrix
+
+    veh = default_vehicle()
+    minv = np.linalg.inv(allocation_matrix(veh))
+    t_min, t_max = veh.rotors.thrust_min_n, veh.rotors.thrust_max_n
+    wrench = np.array([T, tx, ty, tz])
+    unc = minv @ wrench
+    margin = 1e-9 * (1.0 + np.abs(unc).max())  # rounding of the compiled sum
+    if np.any(np.abs(unc - t_min) < margin) or np.any(np.abs(unc - t_max) < margin):
+        return  # on a limit to rounding: either answer is right
+    out = np.empty(4)
+    sat = mix(T, wrench[1:], minv, t_min, t_max, out)
+    assert sat == bool(np.any(unc < t_min) or np.any(unc > t_max))
+
+
+def test_positive_vectors_refuse_zero():
+    """Vectors that must be > 0 (inertia, Gamma) refuse a zero component, naming the field;
+    non-negative ones (gains) accept it. Kills a positivity check written as >= 0."""
+    from l1track.control.config import BaselineGains, L1Params
+    from l1track.validation import ConfigError, check_vector
+
+    with pytest.raises(ConfigError, match="must be 3 finite numbers > 0"):
+        check_vector("x", [1.0, 0.0, 1.0], 3, positive=True)
+    with pytest.raises(ConfigError, match="l1.adaptation_gain"):
+        L1Params(adaptation_gain=(20.0, 20.0, 20.0, 20.0, 0.0))
+    with pytest.raises(ConfigError, match="vehicle.inertia_kg_m2"):
+        default_vehicle().__class__(inertia_kg_m2=(0.01, 0.01, 0.0))
+    assert BaselineGains(K_I=0.0).K_I == (0.0, 0.0, 0.0)

@@ -156,6 +156,8 @@ def read_table_file(
         ConfigError: naming ``field`` (missing), or the file (malformed, binary).
     """
     p = Path(path)
+    if p.is_dir():
+        raise ConfigError(FieldProblem(field, str(p), "is a folder; must be a file"))
     if not p.is_file():
         raise ConfigError(FieldProblem(field, str(p) if value is None else value, missing))
     try:
@@ -165,6 +167,8 @@ def read_table_file(
         raise ConfigError(FieldProblem(str(p), "binary file", "must be UTF-8 TOML")) from None
     except ValueError as err:  # tomllib.TOMLDecodeError and json.JSONDecodeError
         raise ConfigError(FieldProblem(str(p), "malformed", str(err))) from None
+    except (OSError, RecursionError) as err:  # unreadable, or JSON nested beyond the stack
+        raise ConfigError(FieldProblem(str(p), "unreadable", str(err)[:200])) from None
     if not isinstance(data, dict):
         raise ConfigError(FieldProblem(str(p), type(data).__name__, "must hold a table"))
     return data
