@@ -384,7 +384,7 @@ def test_folder_or_deeply_nested_file_is_refused_by_name(tmp_path):
         read_table_file(tmp_path, field="--gains")
     deep = tmp_path / "deep.json"
     deep.write_text("[" * 100_000 + "]" * 100_000)
-    with pytest.raises(ConfigError, match="deep.json = 'unreadable'"):
+    with pytest.raises(ConfigError, match=r"deep\.json = 'unreadable'"):
         read_table_file(deep, field="--gains")
     rc, _, err = _cli(["fly", "--gains", str(deep), "--out", str(tmp_path / "o")])
     _refused_in_one_line(rc, err)

@@ -191,8 +191,8 @@ def test_positive_vectors_refuse_zero():
 
     with pytest.raises(ConfigError, match="must be 3 finite numbers > 0"):
         check_vector("x", [1.0, 0.0, 1.0], 3, positive=True)
-    with pytest.raises(ConfigError, match="l1.adaptation_gain"):
+    with pytest.raises(ConfigError, match=r"l1\.adaptation_gain"):
         L1Params(adaptation_gain=(20.0, 20.0, 20.0, 20.0, 0.0))
-    with pytest.raises(ConfigError, match="vehicle.inertia_kg_m2"):
+    with pytest.raises(ConfigError, match=r"vehicle\.inertia_kg_m2"):
         default_vehicle().__class__(inertia_kg_m2=(0.01, 0.01, 0.0))
     assert BaselineGains(K_I=0.0).K_I == (0.0, 0.0, 0.0)
