@@ -61,9 +61,10 @@ def test_fly_plant_rotorpy_prints_fly_keys_and_flies_in_wind(capsys):
     assert rc == 0
     assert set(s) >= set(ref) - {"feedforward"} >= FLY_KEYS - {"feedforward"}
     assert s["status"] == "completed" and s["plant"] == "rotorpy" and s["wind"] == "constant"
-    # the hover is held against 2 m/s of wind over [2, 8] s: measured 6.0 mm RMSE with the D3
-    # default (the slower literal adaptation needs more than the earlier 2.5 s flight)
-    assert s["rmse_m"] < 0.02, s
+    # the hover is held against 2 m/s of wind: measured 0.054 m RMSE over [2, 8] s on the
+    # Hummingbird with the D3 default (Gamma_SI = 0.5^2 x 100 = 25: the estimate converges over
+    # several seconds; the earlier, 19x faster default held 1 cm in 2.5 s). Bound 1.5x.
+    assert s["rmse_m"] < 0.08, s
 
 
 def test_rotorpy_flags_without_the_plant_are_refused(capsys):
