@@ -520,6 +520,7 @@ def run_offboard(
     tel = link.tel
     ctrl = Controller(controller, model)
     Ts = ctrl.period_s
+    _warm_up(controller, model, trajectory)
     tmap = ThrustMap(
         hover_throttle=opt.hover_throttle,
         mass_kg=ctrl.resolved.model_mass_kg,
@@ -782,3 +783,14 @@ def _summary(
         "stale_limit_s": opt.stale_s,
         **extra,
     }
+
+
+def _warm_up(controller: ControllerConfig, model: Vehicle, trajectory: Any) -> None:
+    """Load (or, on a cold cache, compile) every compiled step before the setpoint stream
+    starts: a first call inside the loop would stall it past the autopilot's timeouts."""
+    warm = Controller(controller, model)
+    ref = trajectory.sample(0.0)
+    meas = Measurement(position_w=ref.position, velocity_w=ref.velocity)
+    warm.reset(meas)
+    warm.update(0.0, meas, trajectory)
+    warm.rate_update(meas.omega_b)

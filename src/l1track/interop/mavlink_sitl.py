@@ -413,6 +413,13 @@ def run_sitl(vehicle: Vehicle, controller: ControllerConfig, options: SitlOption
     """
     v = _Vehicle(vehicle, controller, options)
     v.advance_steps(20)  # compile / load every kernel before the clock starts
+    # ... including the OFFBOARD path, which HOLD does not run (a cold compile there would
+    # stall the telemetry right after the mode switch)
+    warm = Controller(controller, vehicle)
+    m0 = v.plant.true_state()
+    warm.reset(m0)
+    warm.attitude_update(m0, np.eye(3), vehicle.weight_n)
+    warm.rate_update(m0.omega_b)
     v.t0 = time.monotonic() - v.plant.t
     t_hb = -math.inf
     max_lag = 0.0
