@@ -40,9 +40,15 @@ def test_gates_file_has_one_gate_with_a_reason_per_scenario():
 def test_guard_rejects_nan_stale_and_jumping_samples():
     g = MeasurementGuard()
     rng = np.random.default_rng(0)
-    good = [Measurement(position_w=[0, 0, 1] + rng.normal(0, 1e-3, 3), velocity_w=[0, 0, 0])]
+    good = [
+        Measurement(
+            position_w=np.array([0.0, 0.0, 1.0]) + rng.normal(0, 1e-3, 3), velocity_w=[0, 0, 0]
+        )
+    ]
     for k in range(5):
-        m = Measurement(position_w=[0, 0, 1] + rng.normal(0, 1e-3, 3), velocity_w=[0, 0, 0])
+        m = Measurement(
+            position_w=np.array([0.0, 0.0, 1.0]) + rng.normal(0, 1e-3, 3), velocity_w=[0, 0, 0]
+        )
         assert np.isfinite(g.filter(0.01 * k, m).position_w).all()
         good.append(m)
     # frozen: the third identical sample in a row is rejected
