@@ -333,7 +333,7 @@ def scenario_5(quick: bool, ctx: Context) -> Outcome:
         },
         seeds=tuple(seeds),
         figure=Figure(
-            title="#5 motor 1 loss of effectiveness at 5 s: largest error in [5, 35] s",
+            title="#5 motor 1 at factor from 5 s: largest error in [5, 35] s (no bar: crashed)",
             xlabel="motor effectiveness [-]",
             ylabel="max |p - p_d| [m]",
             series={n: (x, np.array(list(v.values()))) for n, v in worst.items()},
