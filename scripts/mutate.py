@@ -54,12 +54,13 @@ class Mutation:
 
 
 K = "l1track/engine/kernel.py"
+C = "l1track/control/step.py"  # the controller step left the kernel (issue 9)
 MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "K1",
-        K,
-        "fdot[i] = m * ref[REF_JERK + i] - P[K_KI + i] * ep[i] - P[K_KP + i] * ev[i]",
-        "fdot[i] = m * ref[REF_JERK + i] - P[K_KP + i] * ep[i] - P[K_KI + i] * ev[i]",
+        C,
+        "fdot[i] = m * ref[REF_JERK + i] - cp[C_KI + i] * ep[i] - cp[C_KP + i] * ev[i]",
+        "fdot[i] = m * ref[REF_JERK + i] - cp[C_KP + i] * ep[i] - cp[C_KI + i] * ev[i]",
         "K_I and K_P swapped in the omega_p feed-forward f_d'",
     ),
     Mutation(
@@ -71,19 +72,19 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "K3",
-        K,
+        C,
         "if not (hold and cs[S_XI + i] * ep[i] > 0.0):",
         "if not (hold and cs[S_XI + i] * ep[i] < 0.0):",
         "anti-windup condition inverted (holds when integrating would shrink |x_i|)",
     ),
     Mutation(
         "K4",
-        K,
-        "- P[K_KP + i] * ep[i] - P[K_KD + i] * ev[i]",
-        "- P[K_KP + i] * ep[i] + P[K_KD + i] * ev[i]",
+        C,
+        "- cp[C_KP + i] * ep[i] - cp[C_KD + i] * ev[i]",
+        "- cp[C_KP + i] * ep[i] + cp[C_KD + i] * ev[i]",
         "sign of the PID derivative term",
     ),
-    Mutation("K5", K, "fd[2] += m * g", "fd[2] += g", "gravity compensation without the mass"),
+    Mutation("K5", C, "fd[2] += m * g", "fd[2] += g", "gravity compensation without the mass"),
     Mutation(
         "K6",
         K,
@@ -93,30 +94,30 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "K7",
-        K,
-        "u[i] += (P[K_FF_CL] + P[K_FF_CQ] * nvd) * ref[REF_VEL + i]",
-        "u[i] -= (P[K_FF_CL] + P[K_FF_CQ] * nvd) * ref[REF_VEL + i]",
+        C,
+        "u[i] += (cp[C_FF_CL] + cp[C_FF_CQ] * nvd) * ref[REF_VEL + i]",
+        "u[i] -= (cp[C_FF_CL] + cp[C_FF_CQ] * nvd) * ref[REF_VEL + i]",
         "Compensative drag feed-forward with the wrong sign",
     ),
     Mutation(
         "K8",
-        K,
+        C,
         "cs[S_XI + i] = min(max(cs[S_XI + i] + Ts * ep[i], -xmax), xmax)",
         "cs[S_XI + i] = cs[S_XI + i] + Ts * ep[i]",
         "integrator clamp dropped",
     ),
     Mutation(
         "K9",
-        K,
-        "hmax = np.tan(P[K_TILT_MAX]) * fd[2]",
-        "hmax = np.sin(P[K_TILT_MAX]) * fd[2]",
+        C,
+        "hmax = np.tan(cp[C_TILT_MAX]) * fd[2]",
+        "hmax = np.sin(cp[C_TILT_MAX]) * fd[2]",
         "tilt limit with sin instead of tan",
     ),
     Mutation(
         "K10",
         K,
-        "vm[i] = xm[X_VEL + i] + P[K_SIG_V] * noise[3 + i]",
-        "vm[i] = xm[X_VEL + i] + P[K_SIG_V] * noise[i]",
+        "meas[Y_VEL + i] = xm[X_VEL + i] + sig_v * noise[3 + i]",
+        "meas[Y_VEL + i] = xm[X_VEL + i] + sig_v * noise[i]",
         "velocity noise reuses the position noise draws",
     ),
     Mutation(
