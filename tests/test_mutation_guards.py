@@ -168,7 +168,7 @@ def test_mixer_reports_saturation_exactly_when_a_rotor_is_beyond_a_limit(T, tx, 
     limit. Kills a flag that checks the upper limit only (low-thrust saturation, e.g. in a
     fast descent, would then integrate through)."""
     from l1track.dynamics.mixer import mix
-    from l1track.engine.pack import allocation_matrix
+    from l1track.vehicle.geometry import allocation_matrix
 
     veh = default_vehicle()
     minv = np.linalg.inv(allocation_matrix(veh))
