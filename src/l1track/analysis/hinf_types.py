@@ -17,6 +17,9 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from l1track.control.config import GainUnits
+from l1track.vehicle.params import GRAVITY_M_S2 as G_SI
+
 __all__ = [
     "DEFAULT_REFERENCE_FILTER_S",
     "GRAVITY_M_S2",
@@ -33,17 +36,15 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 
-GRAVITY_M_S2 = 9.81  # [m/s^2], the value used for the weight-normalised reading
+GRAVITY_M_S2 = G_SI  # [m/s^2], the library's one gravity constant
 
 #: Default T_f [s] of the filtered-derivative velocity reference (see docs/tuning.md).
 DEFAULT_REFERENCE_FILTER_S = 0.1
 
 
-class GainReading(enum.Enum):
-    """Units in which PID gains are read (see ``docs/tuning.md``)."""
-
-    SI = "si"  # K_P [N/m], K_I [N/(m s)], K_D [N s/m]; plant input gain 1/m
-    WEIGHT_NORMALISED = "weight_normalised"  # K [1/m, 1/(m s), s/m] per unit m g; input gain g
+GainReading = GainUnits
+"""How PID gains are read in the synthesis: the controller's own enum
+(:class:`l1track.control.config.GainUnits`, ``SI`` or ``WEIGHT_NORMALISED``); one enum for both."""
 
 
 class VelocityReference(enum.Enum):

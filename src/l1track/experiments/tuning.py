@@ -91,11 +91,7 @@ def tune_for_vehicle(
 
 def baseline_gains_from(result: TuningResult) -> BaselineGains:
     """The synthesis result as :class:`BaselineGains` in the matching units."""
-    units = (
-        GainUnits.WEIGHT_NORMALISED
-        if result.reading is GainReading.WEIGHT_NORMALISED
-        else GainUnits.SI
-    )
+    units: GainUnits = result.reading  # GainReading is GainUnits: one enum
     return BaselineGains(
         K_P=(result.K_P,) * 3, K_I=(result.K_I,) * 3, K_D=(result.K_D,) * 3, units=units
     )
