@@ -188,19 +188,31 @@ def _with_feedforward(ctrl: Any, spec: str | None, cfg: Any) -> Any:
     return replace(ctrl, feedforward=ff)
 
 
+def trajectory_from_args(args: argparse.Namespace, duration_s: float, command: str) -> Any:
+    """The reference of ``--trajectory/--omega/--waypoints`` (fly, offboard), Assumption 2
+    checked."""
+    from l1track.trajectories.library import Circle, Eight, Hover, Waypoints, check_assumption2
+
+    if args.trajectory == "circle":
+        traj: Any = Circle(omega_rad_s=args.omega)
+    elif args.trajectory == "eight":
+        traj = Eight(omega_rad_s=args.omega)
+    elif args.trajectory == "hover":
+        traj = Hover()
+    else:
+        if not args.waypoints:
+            raise UsageError(f"{command}: --trajectory waypoints needs --waypoints CSV")
+        traj = Waypoints.from_csv(args.waypoints)
+    check_assumption2(traj, duration_s)
+    return traj
+
+
 def _cmd_fly(args: argparse.Namespace) -> int:
     from l1track.control.config import ControllerKind
     from l1track.engine.options import Noise
     from l1track.engine.simulate import simulate
     from l1track.io.config import RunConfig, load_config
     from l1track.plain import to_plain
-    from l1track.trajectories.library import (
-        Circle,
-        Eight,
-        Hover,
-        Waypoints,
-        check_assumption2,
-    )
 
     cfg = _with_preset(load_config(args.config) if args.config else RunConfig(), args.vehicle)
     out = _check_out(args.out)  # created only once the flight has flown
@@ -214,17 +226,7 @@ def _cmd_fly(args: argparse.Namespace) -> int:
     ctrl = _with_feedforward(ctrl, args.feedforward, cfg)
     duration = args.duration if args.duration is not None else cfg.flight.duration_s
     seed = args.seed if args.seed is not None else cfg.flight.seed
-    if args.trajectory == "circle":
-        traj: Any = Circle(omega_rad_s=args.omega)
-    elif args.trajectory == "eight":
-        traj = Eight(omega_rad_s=args.omega)
-    elif args.trajectory == "hover":
-        traj = Hover()
-    else:
-        if not args.waypoints:
-            raise UsageError("fly: --trajectory waypoints needs --waypoints CSV")
-        traj = Waypoints.from_csv(args.waypoints)
-    check_assumption2(traj, duration)
+    traj = trajectory_from_args(args, duration, "fly")
     if args.plant == "rotorpy":
         from l1track.analysis.design_checks import require_flyable
         from l1track.cli.rotorpy import fly_in_rotorpy

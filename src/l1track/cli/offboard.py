@@ -16,6 +16,7 @@ from l1track.cli import (
     _with_feedforward,
     _with_preset,
     _writable_dir,
+    trajectory_from_args,
 )
 
 __all__ = ["register"]
@@ -245,32 +246,16 @@ def _config(args: argparse.Namespace) -> tuple[Any, Any]:
 
 
 def _cmd_offboard(args: argparse.Namespace) -> int:
-    from l1track.analysis.design_checks import check_configuration, require_theorem1
-    from l1track.control.config import ControllerKind
+    from l1track.analysis.design_checks import require_flyable
     from l1track.interop.mavlink_offboard import EndReason, OffboardOptions, run_offboard
-    from l1track.trajectories.library import Circle, Eight, Hover, Waypoints, check_assumption2
 
     _need_pymavlink("offboard")
     cfg, ctrl = _config(args)
     ctrl = _with_feedforward(ctrl, args.feedforward, cfg)
     duration = args.duration if args.duration is not None else cfg.flight.duration_s
-    if args.trajectory == "circle":
-        traj: Any = Circle(omega_rad_s=args.omega)
-    elif args.trajectory == "eight":
-        traj = Eight(omega_rad_s=args.omega)
-    elif args.trajectory == "hover":
-        traj = Hover()
-    else:
-        if not args.waypoints:
-            raise UsageError("offboard: --trajectory waypoints needs --waypoints CSV")
-        traj = Waypoints.from_csv(args.waypoints)
-    check_assumption2(traj, duration)
+    traj = trajectory_from_args(args, duration, "offboard")
     if not args.unsafe:
-        require_theorem1(cfg.vehicle, ctrl)
-        report = check_configuration(cfg.vehicle, ctrl)
-        if ctrl.kind is ControllerKind.ADAPTIVE and not report.passed:
-            names = ", ".join(c.name.value for c in report.failed())
-            raise UsageError(f"offboard: stability checks failed ({names}); see 'l1track check'")
+        require_flyable(cfg.vehicle, ctrl)  # what fly and simulate refuse (Theorem 1, checks)
     opts = OffboardOptions(
         connect=args.connect,
         duration_s=duration,
