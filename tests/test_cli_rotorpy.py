@@ -78,20 +78,34 @@ def test_bad_sim_rate_exits_2_with_one_line(capsys):
 
 
 def test_comparison_case_and_table():
-    """One 1 s hover case: three controllers fly and the table states the ratio to SE3."""
+    """One 1.2 s hover case: five controllers fly and the table states the ratio to SE3."""
     res = cr.run_case(
-        cr.Case(vehicle="hummingbird", trajectory="hover", condition="wind3", duration_s=1.2)
+        cr.Case(vehicle="hummingbird", trajectory="hover", condition="wind3", duration_s=1.2),
+        tuned=True,
     )
-    assert set(res.rmse_m) == {"se3", "baseline", "adaptive"}
+    assert set(res.rmse_m) == {"se3", "baseline", "adaptive", "baseline_fast", "adaptive_fast"}
     assert all(v is not None for v in res.rmse_m.values())
     table = cr.markdown_table([res])
     assert "Adaptive/SE3" in table and f"{res.ratio('adaptive'):.2f}" in table
+    assert "Adaptive-fast/SE3" in table and f"{res.ratio('adaptive_fast'):.2f}" in table
+    # without the tuned columns the table has none of them
+    plain = cr.CaseResult(case=res.case, rmse_m={k: res.rmse_m[k] for k in ("se3", "baseline")})
+    assert "fast" not in cr.markdown_table([plain])
+
+
+def test_tuned_without_a_setting_for_the_vehicle_exits_2(capsys):
+    assert main(["compare-rotorpy", "--quick", "--tuned", "--vehicle", "crazyflie"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--tuned" in err and "crazyflie" in err
 
 
 @pytest.mark.slow
 def test_compare_rotorpy_quick_writes_table_and_figure(tmp_path, capsys):
-    assert main(["compare-rotorpy", "--quick", "--out", str(tmp_path)]) == 0
-    assert (tmp_path / "table.md").read_text().count("| hummingbird |") == 4
+    """``--quick --tuned``: 4 cases x 5 controllers x 3 s (slow: minutes on a loaded machine)."""
+    assert main(["compare-rotorpy", "--quick", "--tuned", "--out", str(tmp_path)]) == 0
+    table = (tmp_path / "table.md").read_text()
+    assert table.count("| hummingbird |") == 4 and "Adaptive-fast/SE3" in table
     assert (tmp_path / "ratios.png").stat().st_size > 1000
     rows = json.loads((tmp_path / "results.json").read_text())["rows"]
     assert all(r["adaptive_over_se3"] is not None for r in rows)
+    assert all(r["adaptive_fast_over_se3"] is not None for r in rows)

@@ -147,6 +147,12 @@ def register(sub: Any) -> None:
     p.add_argument("--quick", action="store_true", help="4 short cases (a few minutes)")
     p.add_argument("--full", action="store_true", help="add Eight 1-2, 10 s flights (slow)")
     p.add_argument(
+        "--tuned",
+        action="store_true",
+        help="also fly the documented faster per-vehicle setting (compare_rotorpy.tuned_config; "
+        "examples/hummingbird_fast.toml): columns Baseline-fast and Adaptive-fast",
+    )
+    p.add_argument(
         "--vehicle",
         action="append",
         choices=["hummingbird", "crazyflie"],
@@ -173,9 +179,16 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     if args.parity:
         return _parity(args, out, vehicles)
+    if args.tuned:
+        missing = [v for v in vehicles if v not in cr.TUNED_VEHICLES]
+        if missing:
+            raise UsageError(
+                f"compare-rotorpy: --tuned has a setting for {list(cr.TUNED_VEHICLES)} only, "
+                f"not --vehicle {missing[0]}"
+            )
     results = []
     for case in cr.grid(quick=args.quick, full=args.full, vehicles=vehicles):
-        res = cr.run_case(case)
+        res = cr.run_case(case, tuned=args.tuned)
         results.append(res)
         rm = " ".join(f"{k} {'n/a' if v is None else f'{v:.4f}'}" for k, v in res.rmse_m.items())
         print(f"{case.label}: RMSE [m] {rm}", file=sys.stderr, flush=True)  # progress
@@ -188,6 +201,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     )
     data = {
         "sim_rate_hz": cr.SIM_RATE_HZ,
+        "tuned": bool(args.tuned),
         "rows": [
             {
                 "vehicle": r.case.vehicle,
@@ -197,6 +211,14 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                 "rmse_m": r.rmse_m,
                 "baseline_over_se3": r.ratio("baseline"),
                 "adaptive_over_se3": r.ratio("adaptive"),
+                **(
+                    {
+                        "baseline_fast_over_se3": r.ratio("baseline_fast"),
+                        "adaptive_fast_over_se3": r.ratio("adaptive_fast"),
+                    }
+                    if args.tuned
+                    else {}
+                ),
             }
             for r in results
         ],
@@ -268,10 +290,16 @@ def _figure(results: list[Any], path: Path) -> None:
         r.case.label.replace("hummingbird ", "hb ").replace("crazyflie ", "cf ") for r in results
     ]
     x = np.arange(len(results))
+    names = [
+        n
+        for n in ("baseline", "adaptive", "baseline_fast", "adaptive_fast")
+        if any(n in r.rmse_m for r in results)
+    ]
+    w = 0.8 / len(names)
     fig, ax = plt.subplots(figsize=(max(6.0, 0.35 * len(results)), 4.0))
-    for i, name in enumerate(("baseline", "adaptive")):
+    for i, name in enumerate(names):
         vals = [r.ratio(name) or np.nan for r in results]
-        ax.bar(x + (i - 0.5) * 0.4, vals, width=0.4, label=f"{name} / SE3")
+        ax.bar(x + (i - (len(names) - 1) / 2) * w, vals, width=w, label=f"{name} / SE3")
     ax.axhline(1.0, color="k", lw=0.8)
     ax.set_yscale("log")
     ax.set_xticks(x, labels, rotation=70, ha="right", fontsize=7)

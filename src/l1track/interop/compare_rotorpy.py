@@ -4,7 +4,9 @@ Every flight is RotorPy's ``Multirotor`` with its aerodynamics on, ``cmd_motor_s
 same ``sim_rate`` (500 Hz, so l1track's 500 Hz rate loop runs once per step), from the same start
 (on the reference, level, rotors at hover). l1track's controllers run the paper's Table I gains
 on the vehicle's RotorPy parameters (converted by
-:func:`~l1track.interop.rotorpy.vehicle_from_quad_params`). Conditions:
+:func:`~l1track.interop.rotorpy.vehicle_from_quad_params`). With ``tuned=True`` they also fly
+:func:`tuned_config`, a documented faster per-vehicle setting (columns Baseline-fast and
+Adaptive-fast; ``examples/hummingbird_fast.toml`` is the same setting as a file). Conditions:
 
 - ``calm``: no wind;
 - ``wind3``: RotorPy's ``ConstantWind`` 3 m/s along world x;
@@ -29,13 +31,21 @@ from typing import Any
 
 import numpy as np
 
-from l1track.control.config import ControllerConfig, ControllerKind
+from l1track.control.config import (
+    AttitudeGains,
+    BaselineGains,
+    ControllerConfig,
+    ControllerKind,
+    L1Params,
+    RateLoopGains,
+)
 from l1track.interop import rotorpy as rp
 from l1track.trajectories.library import Circle, Eight, Hover
 from l1track.validation import ConfigError, FieldProblem
 
 __all__ = [
     "CONDITIONS",
+    "TUNED_VEHICLES",
     "Case",
     "CaseResult",
     "ParityRow",
@@ -44,10 +54,50 @@ __all__ = [
     "parity_row",
     "parity_table",
     "run_case",
+    "tuned_config",
 ]
 
 CONDITIONS: tuple[str, ...] = ("calm", "wind3", "mass+30")
 SIM_RATE_HZ = 500.0
+TUNED_VEHICLES: tuple[str, ...] = ("hummingbird",)
+
+
+def tuned_config(vehicle: str, kind: ControllerKind) -> ControllerConfig:
+    """The documented faster per-vehicle setting of the comparison (``--tuned``).
+
+    Hummingbird (0.5 kg, thrust-to-weight 10, 5 ms motors): PID placed at
+    (s + 1)(s^2 + 2 0.9 4 s + 4^2) in acceleration units (weight-normalised K_P 2.37,
+    K_I 1.63, K_D 0.836; the paper's Table I gains are about 1.9 rad/s), attitude gains
+    K_R = (10, 10, 6) rad/s with the planned-rate feed-forward omega_p of (13) on (without it
+    the faster PID loses Circle 4: 1.37 m in l1track's plant), rate loop kp = (60, 60, 20) 1/s,
+    ki = (30, 30, 5) 1/s^2, and L1 with Gamma 1000 mass-normalised (Gamma_SI 250; the
+    linear lag check's critical Gamma_SI is 1251 with these gains), omega_f 10 rad/s.
+    ``l1track check`` passes it (``examples/hummingbird_fast.toml``: the same setting with the
+    vehicle; delay margin 45 ms).
+
+    Args:
+        vehicle: a name in :data:`TUNED_VEHICLES`.
+        kind: Baseline or Adaptive.
+
+    Raises:
+        ConfigError: no tuned setting for ``vehicle``.
+
+    Example:
+        >>> from l1track.control.config import ControllerKind
+        >>> tuned_config("hummingbird", ControllerKind.ADAPTIVE).attitude.K_R
+        (10.0, 10.0, 6.0)
+    """
+    if vehicle not in TUNED_VEHICLES:
+        raise ConfigError(
+            FieldProblem("vehicle", vehicle, f"tuned setting exists for {list(TUNED_VEHICLES)}")
+        )
+    return ControllerConfig(
+        kind=kind,
+        baseline=BaselineGains(K_P=(2.37,) * 3, K_I=(1.63,) * 3, K_D=(0.836,) * 3),
+        attitude=AttitudeGains(K_R=(10.0, 10.0, 6.0), use_planned_rate=True),
+        rate_loop=RateLoopGains(kp=(60.0, 60.0, 20.0), ki=(30.0, 30.0, 5.0), kd=(0.15, 0.15, 0.0)),
+        l1=L1Params(adaptation_gain=1000.0, filter_cutoff_rad_s=10.0),
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -116,8 +166,21 @@ def grid(
     ]
 
 
-def run_case(case: Case, *, sim_rate: float = SIM_RATE_HZ) -> CaseResult:
-    """Fly SE3, Baseline and Adaptive on one case in RotorPy's plant."""
+def run_case(
+    case: Case,
+    *,
+    sim_rate: float = SIM_RATE_HZ,
+    tuned: bool = False,
+    only: tuple[str, ...] | None = None,
+) -> CaseResult:
+    """Fly SE3, Baseline and Adaptive on one case in RotorPy's plant.
+
+    Args:
+        case: the row.
+        sim_rate: RotorPy's step rate [Hz].
+        tuned: also fly :func:`tuned_config` ('baseline_fast', 'adaptive_fast').
+        only: fly just these controller names (None: all of the above).
+    """
     from rotorpy.controllers.quadrotor_control import SE3Control
 
     nominal = rp.load_quad_params(case.vehicle)
@@ -135,8 +198,18 @@ def run_case(case: Case, *, sim_rate: float = SIM_RATE_HZ) -> CaseResult:
             nominal, ControllerConfig(kind=ControllerKind.ADAPTIVE), sim_rate=sim_rate
         ),
     }
+    if tuned:
+        for name, kind in (
+            ("baseline_fast", ControllerKind.BASELINE),
+            ("adaptive_fast", ControllerKind.ADAPTIVE),
+        ):
+            controllers[name] = rp.L1TrackControl(
+                nominal, tuned_config(case.vehicle, kind), sim_rate=sim_rate
+            )
     out: dict[str, float | None] = {}
     for name, ctrl in controllers.items():
+        if only is not None and name not in only:
+            continue
         f = rp.fly_rotorpy(
             traj,
             quad_params=plant,
@@ -169,27 +242,38 @@ def geometric_mean(values: list[float]) -> float | None:
     return math.exp(float(np.mean(np.log(v)))) if v else None
 
 
+_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("baseline", "Baseline"),
+    ("adaptive", "Adaptive"),
+    ("baseline_fast", "Baseline-fast"),
+    ("adaptive_fast", "Adaptive-fast"),
+)
+
+
 def markdown_table(results: list[CaseResult]) -> str:
-    """The table: RMSE [m] per controller and the ratio to SE3 per row, geometric means last."""
-    lines = [
-        "| vehicle | trajectory | condition | SE3 RMSE [m] | Baseline [m] | Baseline/SE3 "
-        "| Adaptive [m] | Adaptive/SE3 | Adaptive/Baseline |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
+    """The table: RMSE [m] per controller and the ratio to SE3 per row, geometric means last.
+
+    Columns Baseline-fast and Adaptive-fast appear when some row has them (``tuned``).
+    """
+    cols = [(k, t) for k, t in _COLUMNS if any(k in r.rmse_m for r in results)]
+    head = "| vehicle | trajectory | condition | SE3 RMSE [m] |"
+    for _, t in cols:
+        head += f" {t} [m] | {t}/SE3 |"
+    head += " Adaptive/Baseline |"
+    lines = [head, "|" + "---|" * (5 + 2 * len(cols))]
     for r in results:
         c = r.case
         a, b = r.rmse_m.get("adaptive"), r.rmse_m.get("baseline")
         ab = None if a is None or b is None or b <= 0 else a / b
-        lines.append(
-            f"| {c.vehicle} | {c.trajectory} | {c.condition} | {_fmt(r.rmse_m.get('se3'))} "
-            f"| {_fmt(b)} | {_fmt(r.ratio('baseline'), 2)} | {_fmt(a)} "
-            f"| {_fmt(r.ratio('adaptive'), 2)} | {_fmt(ab, 2)} |"
-        )
-    gb = geometric_mean([x for r in results if (x := r.ratio("baseline")) is not None])
-    ga = geometric_mean([x for r in results if (x := r.ratio("adaptive")) is not None])
-    lines.append(
-        f"| geometric mean | | | | | {_fmt(gb, 2)} | | {_fmt(ga, 2)} | |",
-    )
+        row = f"| {c.vehicle} | {c.trajectory} | {c.condition} | {_fmt(r.rmse_m.get('se3'))} |"
+        for k, _ in cols:
+            row += f" {_fmt(r.rmse_m.get(k))} | {_fmt(r.ratio(k), 2)} |"
+        lines.append(row + f" {_fmt(ab, 2)} |")
+    last = "| geometric mean | | | |"
+    for k, _ in cols:
+        g = geometric_mean([x for r in results if (x := r.ratio(k)) is not None])
+        last += f" | {_fmt(g, 2)} |"
+    lines.append(last + " |")
     return "\n".join(lines) + "\n"
 
 
