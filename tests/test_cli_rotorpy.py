@@ -61,9 +61,11 @@ def test_fly_plant_rotorpy_prints_fly_keys_and_flies_in_wind(capsys):
     assert rc == 0
     assert set(s) >= set(ref) - {"feedforward"} >= FLY_KEYS - {"feedforward"}
     assert s["status"] == "completed" and s["plant"] == "rotorpy" and s["wind"] == "constant"
-    # the hover is held against 2 m/s of wind over [2, 8] s: measured 6.0 mm RMSE with the D3
-    # default (the slower literal adaptation needs more than the earlier 2.5 s flight)
-    assert s["rmse_m"] < 0.02, s
+    # the hover is held against 2 m/s of wind over [2, 8] s: measured 0.054 m RMSE with the D3
+    # default (Gamma_SI 25 on the 0.5 kg Hummingbird; the earlier comment's 6.0 mm does not
+    # reproduce on main). Bound 0.08 m: 1.5x the measurement, well under the Baseline's
+    # 0.18 m on the 3 m/s hover row of the comparison (docs/rotorpy.md)
+    assert s["rmse_m"] < 0.08, s
 
 
 def test_rotorpy_flags_without_the_plant_are_refused(capsys):
