@@ -103,11 +103,14 @@ def test_tuned_without_a_setting_for_the_vehicle_exits_2(capsys):
 
 @pytest.mark.slow
 def test_compare_rotorpy_quick_writes_table_and_figure(tmp_path, capsys):
-    """``--quick --tuned``: 4 cases x 5 controllers x 3 s (slow: minutes on a loaded machine)."""
+    """``--quick --tuned``: 4 cases x 5 controllers x 3 s (slow: 115 s on the loaded machine)."""
     assert main(["compare-rotorpy", "--quick", "--tuned", "--out", str(tmp_path)]) == 0
     table = (tmp_path / "table.md").read_text()
     assert table.count("| hummingbird |") == 4 and "Adaptive-fast/SE3" in table
     assert (tmp_path / "ratios.png").stat().st_size > 1000
     rows = json.loads((tmp_path / "results.json").read_text())["rows"]
-    assert all(r["adaptive_over_se3"] is not None for r in rows)
-    assert all(r["adaptive_fast_over_se3"] is not None for r in rows)
+    # calm hover starts on the reference: every RMSE is 0 and it has no ratio; every other row has
+    flown = [r for r in rows if r["rmse_m"]["se3"] > 0.0]
+    assert len(flown) == 3
+    assert all(r["adaptive_over_se3"] is not None for r in flown)
+    assert all(r["adaptive_fast_over_se3"] is not None for r in flown)
