@@ -109,9 +109,10 @@ def test_decimation_ticks_at_the_controller_and_rate_loop_rates():
 
 def test_presets_are_rotorpy_parameter_files():
     """vehicle/presets.py's copies fail this test if they drift from the installed RotorPy."""
-    for name, make in (("hummingbird", hummingbird), ("crazyflie", crazyflie)):
+    # the Hummingbird preset carries RotorPy's per-hub aerodynamics (plant parity, issue 11)
+    for name, make, hub in (("hummingbird", hummingbird, True), ("crazyflie", crazyflie, False)):
         got = make()
-        want = rp.vehicle_from_quad_params(rp.load_quad_params(name), name=name)
+        want = rp.vehicle_from_quad_params(rp.load_quad_params(name), name=name, hub_aero=hub)
         # rtol 1e-9: RotorPy writes the arm as d * 0.70710678118 (11 digits of 1/sqrt 2)
         np.testing.assert_allclose(_numbers(got), _numbers(want), rtol=1e-9, err_msg=name)
         assert got.name == want.name

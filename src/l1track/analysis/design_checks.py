@@ -74,7 +74,7 @@ def derived_lag(vehicle: Vehicle, controller: ControllerConfig) -> DerivedLag:
         rate_kd=rl.kd[1],
         inertia_kg_m2=vehicle.inertia_kg_m2[1],
         motor_time_constant_s=vehicle.rotors.motor_time_constant_s,
-        angular_damping_n_m_s=a.angular_damping_n_m_s[1],
+        angular_damping_n_m_s=vehicle.drag_equivalents().angular_damping_n_m_s[1],
         offset_coupling_n_s=a.offset_coupling_n_s,
         flex_coupling_n_s=a.flex_coupling_n_s,
         control_effectiveness=vehicle.control_effectiveness,
@@ -108,7 +108,7 @@ def axis_loop_from_config(
         omega_f=l1.filter_cutoff_rad_s,
         predictor_gain=l1.predictor_gain,
         lyapunov_weight=l1.lyapunov_weight,
-        linear_drag_n_s_per_m=vehicle.aero.rotor_drag_n_s_per_m[0],
+        linear_drag_n_s_per_m=vehicle.drag_equivalents().linear_n_s_per_m[0],
         lag=attitude_model if attitude_model is not None else derived_lag(vehicle, controller),
         control_hz=controller.rates.control_hz,
         physics_hz=controller.rates.physics_hz,
@@ -144,9 +144,9 @@ def check_configuration(
     m, KP, KI, KD = rc.model_mass_kg, rc.K_P, rc.K_I, rc.K_D
     l1 = controller.l1
     hi = rc.theta_upper
-    a = vehicle.aero
-    c_l_class = min(max(float(hi[3]), 0.0), DRAG_CLASS_FACTOR * max(a.rotor_drag_n_s_per_m))
-    c_q_class = min(max(float(hi[4]), 0.0), DRAG_CLASS_FACTOR * a.quadratic_drag_n_s2_per_m2)
+    drag = vehicle.drag_equivalents()  # A, c_q, D at hover, per-hub terms included
+    c_l_class = min(max(float(hi[3]), 0.0), DRAG_CLASS_FACTOR * max(drag.linear_n_s_per_m))
+    c_q_class = min(max(float(hi[4]), 0.0), DRAG_CLASS_FACTOR * drag.quadratic_n_s2_per_m2)
     base = check_design(
         mass_kg=m,
         K_P=KP,
@@ -164,8 +164,8 @@ def check_configuration(
     loop = axis_loop_from_config(vehicle, controller, attitude_model=attitude_model)
     wind = wind_force_n(
         wind_speed_m_s,
-        linear_drag_n_s_per_m=max(a.rotor_drag_n_s_per_m[:2]),
-        quadratic_drag_n_s2_per_m2=a.quadratic_drag_n_s2_per_m2,
+        linear_drag_n_s_per_m=max(drag.linear_n_s_per_m[:2]),
+        quadratic_drag_n_s2_per_m2=drag.quadratic_n_s2_per_m2,
     )
     integ = min(k * x for k, x in zip(KI[:2], rc.integrator_limit_m_s[:2], strict=True))
     c0 = float(min(hi[0], hi[1]))

@@ -236,6 +236,42 @@ class Vehicle:
         """Rotor speed at hover for the nominal (lambda = 1) vehicle [rad/s]."""
         return math.sqrt(self.weight_n / (4.0 * self.rotors.thrust_coeff_n_per_rad2_s2))
 
+    def drag_equivalents(self) -> DragEquivalents:
+        """The aerodynamics as the lumped terms of (2), (4) at hover, per-hub terms included.
+
+        The design checks model drag as A (linear, body axes), c_q (quadratic) and D (angular
+        damping). RotorPy's per-hub model (``Aerodynamics.hub_drag_n_s2_per_rad_m`` etc.) adds,
+        linearised at hover rotor speed w_h: A += 4 k_d w_h (k_z on z), c_q += the horizontal
+        parasitic coefficient, and D += 4 k w_h a^2 with a the hub's distance from the axis
+        (hub drag from omega x r).
+        """
+        a = self.aero
+        w_h = self.hover_speed_rad_s
+        kd = a.hub_drag_n_s2_per_rad_m
+        arm = self.rotors.arm_length_m / math.sqrt(2.0)
+        lin = tuple(a.rotor_drag_n_s_per_m[i] + 4.0 * kd[i] * w_h for i in range(3))
+        quad = a.quadratic_drag_n_s2_per_m2 + max(a.parasitic_drag_body_n_s2_per_m2[:2])
+        # roll/pitch: hub drag along z (k_z) times the lever arm; yaw: in-plane drag (k_d)
+        damp = (
+            a.angular_damping_n_m_s[0] + 4.0 * kd[2] * w_h * arm * arm,
+            a.angular_damping_n_m_s[1] + 4.0 * kd[2] * w_h * arm * arm,
+            a.angular_damping_n_m_s[2] + 4.0 * kd[0] * w_h * 2.0 * arm * arm,
+        )
+        return DragEquivalents(
+            linear_n_s_per_m=lin,  # type: ignore[arg-type]
+            quadratic_n_s2_per_m2=quad,
+            angular_damping_n_m_s=damp,
+        )
+
+
+@dataclass(frozen=True)
+class DragEquivalents:
+    """Lumped drag at hover (:meth:`Vehicle.drag_equivalents`)."""
+
+    linear_n_s_per_m: tuple[float, float, float]  # A, body axes
+    quadratic_n_s2_per_m2: float  # c_q
+    angular_damping_n_m_s: tuple[float, float, float]  # D
+
 
 def default_vehicle() -> Vehicle:
     """The simulated stand-in for the paper's ANT-X quadrotor (drag: ``docs/reproduction.md``)."""

@@ -41,9 +41,9 @@ def _hover_speed(mass_kg: float, k_eta: float) -> float:
 
 
 def hummingbird() -> Vehicle:
-    """RotorPy's AscTec Hummingbird (0.5 kg, thrust-to-weight 10)."""
+    """RotorPy's AscTec Hummingbird (0.5 kg, thrust-to-weight 10), with RotorPy's per-hub
+    aerodynamics (rotor drag from each hub's airspeed, translational lift, parasitic drag)."""
     m, k_eta, k_d, k_z = 0.5, 5.57e-06, 1.19e-04, 2.32e-04
-    wh = _hover_speed(m, k_eta)
     return Vehicle(
         name="hummingbird",
         mass_kg=m,
@@ -57,10 +57,13 @@ def hummingbird() -> Vehicle:
             speed_max_rad_s=1500.0,
         ),
         aero=Aerodynamics(
-            rotor_drag_n_s_per_m=(4 * k_d * wh, 4 * k_d * wh, 4 * k_z * wh),
-            rotor_drag_scales_with_speed=True,
-            quadratic_drag_n_s2_per_m2=0.005,
+            rotor_drag_n_s_per_m=(0.0, 0.0, 0.0),
+            rotor_drag_scales_with_speed=False,
+            quadratic_drag_n_s2_per_m2=0.0,
             angular_damping_n_m_s=(0.0, 0.0, 0.0),
+            hub_drag_n_s2_per_rad_m=(k_d, k_d, k_z),
+            translational_lift_n_s2_per_m2=3.39e-3,
+            parasitic_drag_body_n_s2_per_m2=(0.005, 0.005, 0.01),
         ),
     )
 
