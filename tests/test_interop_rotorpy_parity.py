@@ -12,13 +12,11 @@ rotorpy = pytest.importorskip("rotorpy", reason="RotorPy is the optional extra l
 from rotorpy.vehicles.multirotor import Multirotor  # noqa: E402
 
 from l1track.dynamics import plant as pl  # noqa: E402
-from l1track.dynamics.disturbances import Disturbances  # noqa: E402
-from l1track.engine.pack import vehicle_vector  # noqa: E402
 from l1track.interop import rotorpy as rp  # noqa: E402
 from l1track.interop.compare_rotorpy import parity_row  # noqa: E402
 from l1track.math.so3 import quat_to_rot  # noqa: E402
 from l1track.validation import ConfigError  # noqa: E402
-from l1track.vehicle.params import Vehicle  # noqa: E402
+from plant_helpers import derivative, env_row, random_state  # noqa: E402
 
 ZERO_HUB: dict[str, object] = {
     "hub_drag_n_s2_per_rad_m": (0.0, 0.0, 0.0),
@@ -26,28 +24,6 @@ ZERO_HUB: dict[str, object] = {
     "flapping_moment_n_m_s2_per_rad_m": 0.0,
     "parasitic_drag_body_n_s2_per_m2": (0.0, 0.0, 0.0),
 }
-
-
-def _env(**kw: object) -> np.ndarray:
-    return Disturbances.constant(**kw).table()[1][0].copy()
-
-
-def _deriv(vehicle: Vehicle, x: np.ndarray, env: np.ndarray | None = None) -> np.ndarray:
-    dx = np.empty(pl.X_SIZE)
-    e = _env() if env is None else env
-    pl.plant_derivative(x, x[pl.X_ROTOR :].copy(), vehicle_vector(vehicle), e, dx)
-    return dx
-
-
-def _random_state(rng: np.random.Generator, w_h: float) -> np.ndarray:
-    x = np.zeros(pl.X_SIZE)
-    x[pl.X_POS + 2] = 10.0
-    x[pl.X_VEL : pl.X_VEL + 3] = rng.normal(scale=3.0, size=3)
-    q = rng.normal(size=4)
-    x[pl.X_QUAT : pl.X_QUAT + 4] = q / np.linalg.norm(q)
-    x[pl.X_OMEGA : pl.X_OMEGA + 3] = rng.normal(scale=2.0, size=3)
-    x[pl.X_ROTOR : pl.X_ROTOR + 4] = w_h * rng.uniform(0.5, 1.5, size=4)
-    return x
 
 
 @pytest.mark.parametrize("name", ["hummingbird", "crazyflie"])
@@ -67,9 +43,9 @@ def test_plant_derivative_equals_rotorpys_with_aero_on(name: str):
     mr = Multirotor(qp, aero=True)
     rng = np.random.default_rng(3)
     for _ in range(20):
-        x = _random_state(rng, veh.hover_speed_rad_s)
+        x = random_state(rng, veh.hover_speed_rad_s)
         wind = rng.normal(scale=2.0, size=3)
-        dx = _deriv(veh, x, _env(wind_m_s=wind))
+        dx = derivative(veh, x, env_row(wind_m_s=wind))
         s = np.zeros(16 + 4)
         s[0:3] = x[pl.X_POS : pl.X_POS + 3]
         s[3:6] = x[pl.X_VEL : pl.X_VEL + 3]
@@ -96,14 +72,14 @@ def test_hub_wrench_equals_rotorpys_compute_body_wrench():
     on_rp, off_rp = Multirotor(qp, aero=True), Multirotor(qp, aero=False)
     rng = np.random.default_rng(11)
     for _ in range(10):
-        x = _random_state(rng, veh.hover_speed_rad_s)
+        x = random_state(rng, veh.hover_speed_rad_s)
         om = x[pl.X_OMEGA : pl.X_OMEGA + 3].copy()
         r = quat_to_rot(x[pl.X_QUAT : pl.X_QUAT + 4])
         vb = r.T @ x[pl.X_VEL : pl.X_VEL + 3]
         w_rp = rp.to_rotorpy_order(x[pl.X_ROTOR : pl.X_ROTOR + 4], perm)
         f1, m1 = on_rp.compute_body_wrench(om, w_rp, vb)
         f0, m0 = off_rp.compute_body_wrench(om, w_rp, vb)
-        d = _deriv(veh, x) - _deriv(off, x)
+        d = derivative(veh, x) - derivative(off, x)
         f = r.T @ d[pl.X_VEL : pl.X_VEL + 3] * veh.mass_kg
         m = d[pl.X_OMEGA : pl.X_OMEGA + 3] * np.asarray(veh.inertia_kg_m2)
         np.testing.assert_allclose(f, f1 - f0, rtol=1e-9, atol=1e-12)

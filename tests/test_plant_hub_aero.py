@@ -9,12 +9,12 @@ import pytest
 
 from l1track.control.config import ControllerConfig, ControllerKind
 from l1track.dynamics import plant as pl
-from l1track.dynamics.disturbances import Disturbances
 from l1track.engine.pack import vehicle_vector
 from l1track.engine.simulate import simulate
 from l1track.trajectories.library import Circle
 from l1track.validation import ConfigError
-from l1track.vehicle.params import Aerodynamics, Vehicle, default_vehicle
+from l1track.vehicle.params import Aerodynamics, default_vehicle
+from plant_helpers import derivative, env_row, random_state
 
 HUB = Aerodynamics(
     rotor_drag_n_s_per_m=(0.0, 0.0, 0.0),
@@ -25,28 +25,6 @@ HUB = Aerodynamics(
     flapping_moment_n_m_s2_per_rad_m=2.0e-5,
     parasitic_drag_body_n_s2_per_m2=(0.5e-2, 0.5e-2, 1e-2),
 )
-
-
-def _env(**kw: object) -> np.ndarray:
-    return Disturbances.constant(**kw).table()[1][0].copy()
-
-
-def _deriv(vehicle: Vehicle, x: np.ndarray, env: np.ndarray | None = None) -> np.ndarray:
-    dx = np.empty(pl.X_SIZE)
-    e = _env() if env is None else env
-    pl.plant_derivative(x, x[pl.X_ROTOR :].copy(), vehicle_vector(vehicle), e, dx)
-    return dx
-
-
-def _random_state(rng: np.random.Generator, w_h: float) -> np.ndarray:
-    x = np.zeros(pl.X_SIZE)
-    x[pl.X_POS + 2] = 10.0
-    x[pl.X_VEL : pl.X_VEL + 3] = rng.normal(scale=3.0, size=3)
-    q = rng.normal(size=4)
-    x[pl.X_QUAT : pl.X_QUAT + 4] = q / np.linalg.norm(q)
-    x[pl.X_OMEGA : pl.X_OMEGA + 3] = rng.normal(scale=2.0, size=3)
-    x[pl.X_ROTOR : pl.X_ROTOR + 4] = w_h * rng.uniform(0.5, 1.5, size=4)
-    return x
 
 
 def test_hub_aero_is_off_by_default_and_validated():
@@ -85,8 +63,8 @@ def test_hub_branch_with_zero_coefficients_changes_no_bit():
     vp_on[pl.V_HUB_ON] = 1.0
     rng = np.random.default_rng(5)
     for _ in range(50):
-        x = _random_state(rng, v.hover_speed_rad_s)
-        env = _env(wind_m_s=rng.normal(scale=2.0, size=3))
+        x = random_state(rng, v.hover_speed_rad_s)
+        env = env_row(wind_m_s=rng.normal(scale=2.0, size=3))
         d_off = np.empty(pl.X_SIZE)
         d_on = np.empty(pl.X_SIZE)
         w = x[pl.X_ROTOR :].copy()
@@ -103,7 +81,7 @@ def test_hub_aero_is_zero_at_zero_airspeed_and_rate():
     x[pl.X_POS + 2] = 1.0
     x[pl.X_QUAT + 3] = 1.0
     x[pl.X_ROTOR : pl.X_ROTOR + 4] = v.hover_speed_rad_s * np.array([0.9, 1.0, 1.1, 1.05])
-    np.testing.assert_array_equal(_deriv(v, x), _deriv(off, x))
+    np.testing.assert_array_equal(derivative(v, x), derivative(off, x))
 
 
 def _zero_hub() -> dict[str, object]:
@@ -128,19 +106,21 @@ def test_hub_drag_opposes_airspeed_and_damps_rate():
     off = dataclasses.replace(default_vehicle(), aero=dataclasses.replace(HUB, **_zero_hub()))
     rng = np.random.default_rng(7)
     for _ in range(100):
-        x = _random_state(rng, v.hover_speed_rad_s)
+        x = random_state(rng, v.hover_speed_rad_s)
         om = x[pl.X_OMEGA : pl.X_OMEGA + 3].copy()
         wind = rng.normal(scale=2.0, size=3)
-        env = _env(wind_m_s=wind)
+        env = env_row(wind_m_s=wind)
         # translation only: no body rate
         xt = x.copy()
         xt[pl.X_OMEGA : pl.X_OMEGA + 3] = 0.0
-        df = (_deriv(v, xt, env) - _deriv(off, xt, env))[pl.X_VEL : pl.X_VEL + 3] * v.mass_kg
+        df = (derivative(v, xt, env) - derivative(off, xt, env))[
+            pl.X_VEL : pl.X_VEL + 3
+        ] * v.mass_kg
         va = xt[pl.X_VEL : pl.X_VEL + 3] - wind
         assert df @ va < 0.0
         # rotation only: no airspeed
         xr = x.copy()
         xr[pl.X_VEL : pl.X_VEL + 3] = 0.0
-        dm = (_deriv(v, xr) - _deriv(off, xr))[pl.X_OMEGA : pl.X_OMEGA + 3]
+        dm = (derivative(v, xr) - derivative(off, xr))[pl.X_OMEGA : pl.X_OMEGA + 3]
         dm = dm * np.asarray(v.inertia_kg_m2)
         assert dm @ om < 0.0

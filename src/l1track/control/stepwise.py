@@ -56,7 +56,7 @@ from numpy.typing import ArrayLike
 from l1track.control import step as st
 from l1track.control.config import ControllerConfig
 from l1track.control.resolve import ResolvedController, resolve_controller
-from l1track.math.so3 import quat_to_rot, rot_to_quat
+from l1track.math.so3 import rot_to_quat
 from l1track.trajectories import kernels as tk
 from l1track.trajectories.library import Reference
 from l1track.validation import ConfigError, FieldProblem
@@ -378,16 +378,13 @@ class Controller:
         pos = np.zeros(3) if measurement is None else measurement.position_w
         vel = np.zeros(3) if measurement is None else measurement.velocity_w
         m = self.resolved.model_mass_kg
-        w_h = min(self.model.hover_speed_rad_s, self.model.rotors.speed_max_rad_s)
-        if self.resolved.model_mass_kg != self.model.mass_kg:
-            w_h = min(
-                math.sqrt(
-                    m
-                    * self.resolved.gravity_m_s2
-                    / (4.0 * self.model.rotors.thrust_coeff_n_per_rad2_s2)
-                ),
-                self.model.rotors.speed_max_rad_s,
-            )
+        rotors = self.model.rotors
+        # hover speed of the model's rotors for the controller's mass (the expression of
+        # Vehicle.hover_speed_rad_s: the same float when the masses agree)
+        w_h = min(
+            math.sqrt(self.resolved.weight_n / (4.0 * rotors.thrust_coeff_n_per_rad2_s2)),
+            rotors.speed_max_rad_s,
+        )
         self._cs = st.initial_controller_state(m, pos, vel, w_h)
         self._good = self._cs.copy()
         self._t_last = None
@@ -514,8 +511,3 @@ class Controller:
         return self._command(
             -1.0 if self._t_last is None else self._t_last, CommandStatus.OK, self._cs
         )
-
-
-def quat_to_R(q: ArrayLike) -> np.ndarray:
-    """R_wb of a scalar-last quaternion (a convenience for callers)."""
-    return quat_to_rot(np.asarray(q, dtype=float))
